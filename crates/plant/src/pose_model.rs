@@ -1,0 +1,182 @@
+//! The physical 3D model in singularity-free coordinates, for simulation.
+//!
+//! The Tait-Bryan angles of chapter 3 are singular at ψy = ±90°, which every
+//! fall that is not purely in ψx passes through when the body reaches the
+//! horizontal. This form carries the body's orientation as a unit quaternion
+//! and its angular velocity in the world, with the generalized speeds
+//! s = [ẋ_S, ẏ_S, ω_B] (Kane's method with quasi-velocities). It is the same
+//! physics as [`crate::model3d::BallBot`] with [`crate::Kinematics::Physical`]
+//! (checked against it in `tests/plant_3d.rs`); the thesis's kinematics is
+//! defined through the Euler rates and exists only in the Euler form.
+//!
+//! State (11): `[x_S, y_S, q_w, q_x, q_y, q_z, ẋ_S, ẏ_S, ω_x, ω_y, ω_z]` with
+//! q = world_from_body; inputs τ1..τ3 \[N m\].
+
+use crate::kinematics::Frames;
+use crate::model3d::{BallBot, Coords, State, Torques};
+use crate::params::ModelParams;
+use crate::rk4::Dynamics;
+use crate::torque::wheel_azimuths_rad;
+use nalgebra::{Matrix3, Quaternion, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// The pose-form state.
+pub type PoseState = SVector<f64, 11>;
+
+/// The physical 3D model in pose form.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseBallBot {
+    params: ModelParams,
+    wheel_axes_body: [Vector3<f64>; 3],
+}
+
+impl PoseBallBot {
+    /// The model with the given parameters (physical kinematics).
+    pub fn new(params: ModelParams) -> Self {
+        let (sa, ca) = params.alpha_rad.sin_cos();
+        let beta = wheel_azimuths_rad(params.beta_rad);
+        let axis = |b: f64| {
+            let (sb, cb) = b.sin_cos();
+            Vector3::new(sa * cb, sa * sb, ca).cross(&Vector3::new(-sb, cb, 0.0)) * params.r_s
+        };
+        Self {
+            params,
+            wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+        }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ModelParams {
+        &self.params
+    }
+
+    fn world_from_body(x: &PoseState) -> Matrix3<f64> {
+        UnitQuaternion::from_quaternion(Quaternion::new(x[2], x[3], x[4], x[5]))
+            .to_rotation_matrix()
+            .into_inner()
+    }
+
+    /// Velocity maps in the speeds s: (body centre of mass, wheels).
+    fn maps(&self, r: &Matrix3<f64>) -> (SMatrix<f64, 3, 5>, SMatrix<f64, 3, 5>) {
+        let p = &self.params;
+        let ln = r.column(2) * p.l;
+        let mut jv = SMatrix::<f64, 3, 5>::zeros();
+        jv[(0, 0)] = 1.0;
+        jv[(1, 1)] = 1.0;
+        // ω × (l n) = −[l n]× ω
+        jv.fixed_view_mut::<3, 3>(0, 2)
+            .copy_from(&(-ln.cross_matrix()));
+        let mut jw = SMatrix::<f64, 3, 5>::zeros();
+        for (i, d) in self.wheel_axes_body.iter().enumerate() {
+            let w = r * d / p.r_w;
+            // (ω_S − ω)·w with ω_S = [−ẏ, ẋ, 0]/r_S.
+            jw[(i, 0)] = w[1] / p.r_s;
+            jw[(i, 1)] = -w[0] / p.r_s;
+            jw[(i, 2)] = -w[0];
+            jw[(i, 3)] = -w[1];
+            jw[(i, 4)] = -w[2];
+        }
+        (jv, jw)
+    }
+
+    /// The time derivative of the speeds s for state `x` and torques `tau_nm`.
+    pub fn speed_derivative(&self, x: &PoseState, tau_nm: &Torques) -> SVector<f64, 5> {
+        let p = &self.params;
+        let r = Self::world_from_body(x);
+        let s: SVector<f64, 5> = x.fixed_rows::<5>(6).into_owned();
+        let omega: Vector3<f64> = s.fixed_rows::<3>(2).into_owned();
+        let (jv, jw) = self.maps(&r);
+        let inertia =
+            r * Matrix3::from_diagonal(&Vector3::new(p.i_b_x, p.i_b_y, p.i_b_z)) * r.transpose();
+        let mut m = jv.transpose() * jv * p.m_b + jw.transpose() * jw * p.i_w;
+        let mut block = m.fixed_view_mut::<3, 3>(2, 2);
+        block += inertia;
+        let ball = p.m_s + p.i_s / (p.r_s * p.r_s);
+        m[(0, 0)] += ball;
+        m[(1, 1)] += ball;
+        let ln = r.column(2) * p.l;
+        let a0 = omega.cross(&omega.cross(&ln));
+        let omega_s = Vector3::new(-s[1], s[0], 0.0) / p.r_s;
+        let mut wheel_bias = Vector3::zeros();
+        for (i, d) in self.wheel_axes_body.iter().enumerate() {
+            let w = r * d / p.r_w;
+            wheel_bias[i] = omega.cross(&w).dot(&(omega_s - omega));
+        }
+        let mut gyro = SVector::<f64, 5>::zeros();
+        gyro.fixed_rows_mut::<3>(2)
+            .copy_from(&omega.cross(&(inertia * omega)));
+        let gravity = jv.transpose() * Vector3::new(0.0, 0.0, -p.m_b * p.g);
+        let rhs = jw.transpose() * tau_nm + gravity
+            - jv.transpose() * a0 * p.m_b
+            - gyro
+            - jw.transpose() * wheel_bias * p.i_w;
+        match m.cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => SVector::<f64, 5>::from_element(f64::NAN),
+        }
+    }
+
+    /// Total energy \[J\] from each body's velocities and the body's height.
+    pub fn energy(&self, x: &PoseState) -> f64 {
+        let p = &self.params;
+        let r = Self::world_from_body(x);
+        let s: SVector<f64, 5> = x.fixed_rows::<5>(6).into_owned();
+        let omega: Vector3<f64> = s.fixed_rows::<3>(2).into_owned();
+        let (jv, jw) = self.maps(&r);
+        let inertia =
+            r * Matrix3::from_diagonal(&Vector3::new(p.i_b_x, p.i_b_y, p.i_b_z)) * r.transpose();
+        let v_ball2 = s[0] * s[0] + s[1] * s[1];
+        let kinetic = 0.5
+            * ((p.m_s + p.i_s / (p.r_s * p.r_s)) * v_ball2
+                + p.m_b * (jv * s).norm_squared()
+                + omega.dot(&(inertia * omega))
+                + p.i_w * (jw * s).norm_squared());
+        kinetic + p.m_b * p.g * p.l * r[(2, 2)]
+    }
+
+    /// The pose-form state of an Euler-form state of [`BallBot`].
+    pub fn from_euler(model: &BallBot, x: &State) -> PoseState {
+        let f = Frames::new(x[2], x[3], x[4]);
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            f.world_from_body,
+        ));
+        let qd: Coords = x.fixed_rows::<5>(5).into_owned();
+        let omega = crate::kinematics::body_jacobians(model.kinematics(), &f, model.params().l)
+            .angular
+            * qd;
+        let mut out = PoseState::zeros();
+        out[0] = x[0];
+        out[1] = x[1];
+        out[2] = q.w;
+        out[3] = q.i;
+        out[4] = q.j;
+        out[5] = q.k;
+        out[6] = x[5];
+        out[7] = x[6];
+        out.fixed_rows_mut::<3>(8).copy_from(&omega);
+        out
+    }
+
+    /// The tilt of the body's axis from the vertical \[rad\].
+    pub fn tilt_rad(x: &PoseState) -> f64 {
+        Self::world_from_body(x)[(2, 2)].clamp(-1.0, 1.0).acos()
+    }
+}
+
+impl Dynamics<11, 3> for PoseBallBot {
+    fn derivative(&self, x: &PoseState, u: &Torques) -> PoseState {
+        let sd = self.speed_derivative(x, u);
+        let q = Quaternion::new(x[2], x[3], x[4], x[5]);
+        let w = Quaternion::new(0.0, x[8], x[9], x[10]);
+        // q̇ = ½ ω ⊗ q for ω in the world frame.
+        let qd = w * q * 0.5;
+        let mut out = PoseState::zeros();
+        out[0] = x[6];
+        out[1] = x[7];
+        out[2] = qd.w;
+        out[3] = qd.i;
+        out[4] = qd.j;
+        out[5] = qd.k;
+        out.fixed_rows_mut::<5>(6).copy_from(&sd);
+        out
+    }
+}
