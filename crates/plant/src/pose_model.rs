@@ -156,6 +156,38 @@ impl PoseBallBot {
         out
     }
 
+    /// The Euler-form state of a pose-form state. The angles are unwrapped to
+    /// lie within π of those of `previous` (so a swinging body's angles stay
+    /// continuous); at gimbal lock (ψy = ±90°) the rates are not finite.
+    pub fn to_euler(x: &PoseState, previous: &State) -> State {
+        let r = Self::world_from_body(x);
+        let unwrap = |a: f64, near: f64| {
+            let two_pi = 2.0 * std::f64::consts::PI;
+            a + two_pi * ((near - a) / two_pi).round()
+        };
+        let psi_y = (-r[(2, 0)]).clamp(-1.0, 1.0).asin();
+        let psi_x = unwrap((-r[(2, 1)]).atan2(r[(2, 2)]), previous[2]);
+        let psi_z = unwrap(r[(1, 0)].atan2(r[(0, 0)]), previous[4]);
+        let f = Frames::new(psi_x, psi_y, psi_z);
+        let jw = crate::kinematics::body_jacobians(crate::Kinematics::Physical, &f, 0.0).angular;
+        let omega = Vector3::new(x[8], x[9], x[10]);
+        let rates = jw
+            .fixed_view::<3, 3>(0, 2)
+            .into_owned()
+            .try_inverse()
+            .map_or(Vector3::from_element(f64::NAN), |inv| inv * omega);
+        let mut out = State::zeros();
+        out[0] = x[0];
+        out[1] = x[1];
+        out[2] = psi_x;
+        out[3] = psi_y;
+        out[4] = psi_z;
+        out[5] = x[6];
+        out[6] = x[7];
+        out.fixed_rows_mut::<3>(7).copy_from(&rates);
+        out
+    }
+
     /// The tilt of the body's axis from the vertical \[rad\].
     pub fn tilt_rad(x: &PoseState) -> f64 {
         Self::world_from_body(x)[(2, 2)].clamp(-1.0, 1.0).acos()

@@ -1,0 +1,131 @@
+//! The configuration file (`config/robot.toml`): its sections, loading, and
+//! errors that name the file, the field and the rule.
+
+use bbr_plant::{ConfigError, ModelConfig, RobotConfig, RobotParams};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The shipped configuration, embedded in the binary: what `bbr` uses when no
+/// `--config` is given.
+pub const EMBEDDED_CONFIG: &str = include_str!("../../../config/robot.toml");
+
+/// The name the embedded configuration goes by in messages.
+pub const EMBEDDED_NAME: &str = "<embedded config/robot.toml>";
+
+/// The whole configuration file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// `[robot]`: the physical robot.
+    pub robot: RobotConfig,
+    /// `[model]`: modelling choices.
+    #[serde(default)]
+    pub model: ModelConfig,
+}
+
+/// A configuration that cannot be used.
+#[derive(Debug, Error)]
+pub enum LoadError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or does not have the expected shape.
+    #[error("{origin}:{line}:{column}: {message}")]
+    Parse {
+        /// The file.
+        origin: String,
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// What is wrong (an unknown key, a missing field, a syntax error).
+        message: String,
+    },
+    /// A value breaks a rule.
+    #[error("{origin}: {error}")]
+    Invalid {
+        /// The file.
+        origin: String,
+        /// The field and the rule.
+        error: ConfigError,
+    },
+}
+
+/// 1-based line and column of a byte offset in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
+    (line, column)
+}
+
+impl Config {
+    /// Parses and validates a configuration; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, LoadError> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map_or((1, 1), |span| line_column(text, span.start));
+            LoadError::Parse {
+                origin: origin.to_string(),
+                line,
+                column,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        config.robot_params().map_err(|error| LoadError::Invalid {
+            origin: origin.to_string(),
+            error,
+        })?;
+        Ok(config)
+    }
+
+    /// Reads, parses and validates a configuration file.
+    pub fn load(path: &Path) -> Result<Self, LoadError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The file at `path`, or the embedded default when `None`.
+    pub fn load_or_embedded(path: Option<&Path>) -> Result<Self, LoadError> {
+        match path {
+            Some(p) => Self::load(p),
+            None => Self::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME),
+        }
+    }
+
+    /// The derived parameters of the robot.
+    pub fn robot_params(&self) -> Result<RobotParams, ConfigError> {
+        RobotParams::from_config(&self.robot)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column_are_one_based() {
+        assert_eq!(line_column("ab\ncd", 0), (1, 1));
+        assert_eq!(line_column("ab\ncd", 4), (2, 2));
+    }
+
+    #[test]
+    fn the_embedded_config_is_the_thesis_robot() {
+        let c = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).unwrap();
+        assert_eq!(c.robot, RobotConfig::thesis());
+        assert_eq!(c.model, ModelConfig::default());
+    }
+}

@@ -1,0 +1,136 @@
+//! Each refused configuration, with its message (issue: plant, must-show 5).
+
+use bbr_daemon::config::{Config, LoadError};
+use std::path::Path;
+
+const SHIPPED: &str = include_str!("../../../config/robot.toml");
+
+fn with(field: &str, value: &str) -> String {
+    let mut found = false;
+    let text: Vec<String> = SHIPPED
+        .lines()
+        .map(|l| {
+            if l.split('=').next().map(str::trim) == Some(field) {
+                found = true;
+                format!("{field} = {value}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert!(found, "no field {field} in the shipped config");
+    text.join("\n")
+}
+
+fn message(text: &str) -> String {
+    match Config::from_toml(text, "robot.toml") {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_shipped_file_loads() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robot.toml");
+    Config::load(&path).expect("config/robot.toml is valid");
+}
+
+#[test]
+fn a_missing_file_is_named() {
+    let err = Config::load(Path::new("/no/such/robot.toml")).unwrap_err();
+    assert!(matches!(err, LoadError::Read { .. }));
+    assert_eq!(
+        err.to_string(),
+        "cannot read config file /no/such/robot.toml"
+    );
+    let chain = format!("{:#}", anyhow::Error::from(err));
+    assert!(chain.contains("No such file"), "{chain}");
+}
+
+#[test]
+fn a_syntax_error_has_line_and_column() {
+    let text = SHIPPED.replacen("m_s_kg = 3.2", "m_s_kg = = 3.2", 1);
+    let line = SHIPPED
+        .lines()
+        .position(|l| l.starts_with("m_s_kg"))
+        .unwrap()
+        + 1;
+    let err = Config::from_toml(&text, "robot.toml").unwrap_err();
+    match &err {
+        LoadError::Parse {
+            line: l, column, ..
+        } => {
+            assert_eq!(*l, line);
+            assert_eq!(*column, 10);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(
+        err.to_string()
+            .starts_with(&format!("robot.toml:{line}:10: ")),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_unknown_key_is_named() {
+    let text = SHIPPED.replacen("[robot]\n", "[robot]\nm_z_kg = 1.0\n", 1);
+    let msg = message(&text);
+    assert!(msg.contains("unknown field `m_z_kg`"), "{msg}");
+    assert!(msg.starts_with("robot.toml:"), "{msg}");
+    let text = format!("{SHIPPED}\n[motors]\nx = 1\n");
+    assert!(message(&text).contains("unknown field `motors`"));
+}
+
+#[test]
+fn a_missing_field_is_named() {
+    let text: String = SHIPPED
+        .lines()
+        .filter(|l| !l.starts_with("r_s_m"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(message(&text).contains("missing field `r_s_m`"));
+}
+
+#[test]
+fn zero_or_negative_masses_and_lengths_are_refused() {
+    assert_eq!(
+        message(&with("m_s_kg", "0.0")),
+        "robot.toml: robot.m_s_kg = 0: a mass must be positive and finite"
+    );
+    assert_eq!(
+        message(&with("m_b1_kg", "-6.2")),
+        "robot.toml: robot.m_b1_kg = -6.2: a mass must be positive and finite"
+    );
+    assert_eq!(
+        message(&with("r_w_m", "-0.05")),
+        "robot.toml: robot.r_w_m = -0.05: a length must be positive and finite"
+    );
+    assert_eq!(
+        message(&with("l_measured_m", "0.0")),
+        "robot.toml: robot.l_measured_m = 0: a length must be positive and finite"
+    );
+    assert_eq!(
+        message(&with("h_m", "0.5")),
+        "robot.toml: robot.h1_m = 0.66: the upper and lower parts (h1_m + h2_m) must fit in the body's height h_m"
+    );
+}
+
+#[test]
+fn alpha_outside_0_to_90_degrees_is_refused() {
+    for v in ["0.0", "90.0", "-10.0", "120.0"] {
+        let msg = message(&with("alpha_deg", v));
+        assert!(
+            msg.ends_with("the wheel angle alpha must lie strictly between 0 and 90 degrees"),
+            "{msg}"
+        );
+        assert!(msg.contains("robot.alpha_deg"));
+    }
+    assert!(Config::from_toml(&with("alpha_deg", "89.0"), "x").is_ok());
+}
+
+#[test]
+fn a_wrong_kinematics_is_refused() {
+    let msg = message(&SHIPPED.replace("kinematics = \"physical\"", "kinematics = \"magic\""));
+    assert!(msg.contains("unknown variant `magic`"), "{msg}");
+}
