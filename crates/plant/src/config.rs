@@ -6,6 +6,7 @@
 //! [`crate::params`]. Angles are degrees at this edge (`_deg`), radians inside.
 
 use crate::error::ConfigError;
+use crate::kinematics::Kinematics;
 use serde::{Deserialize, Serialize};
 
 /// The physical robot: ball, body and drive. Every field carries its unit in
@@ -54,24 +55,13 @@ pub struct RobotConfig {
     pub g_m_s2: f64,
 }
 
-/// Which kinematics the 3D model uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum KinematicsChoice {
-    /// The physically consistent model (the default).
-    #[default]
-    Physical,
-    /// The thesis's printed kinematics (Eq. 3.17-3.18), to reproduce its numbers.
-    Thesis,
-}
-
 /// The `[model]` section: choices about how the robot is modelled.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ModelConfig {
     /// `physical` (default) or `thesis`.
     #[serde(default)]
-    pub kinematics: KinematicsChoice,
+    pub kinematics: Kinematics,
 }
 
 fn invalid(field: &str, value: f64, rule: &str) -> ConfigError {

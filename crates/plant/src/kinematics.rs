@@ -14,26 +14,19 @@
 //!   rotation about the ball's centre; the tilt contributions to v_B are
 //!   therefore counted twice. This reproduces the thesis's Eq. 4.16 and 4.26.
 
-use crate::config::KinematicsChoice;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
 
-/// Which velocity map the 3D model uses for the body's centre of mass.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which velocity map the 3D model uses for the body's centre of mass; in
+/// configs, `kinematics = "physical"` or `"thesis"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Kinematics {
     /// Physically consistent (default).
     #[default]
     Physical,
     /// As printed in the thesis (Eq. 3.17-3.18), for reproducing its numbers.
     Thesis,
-}
-
-impl From<KinematicsChoice> for Kinematics {
-    fn from(c: KinematicsChoice) -> Self {
-        match c {
-            KinematicsChoice::Physical => Kinematics::Physical,
-            KinematicsChoice::Thesis => Kinematics::Thesis,
-        }
-    }
 }
 
 impl Kinematics {

@@ -25,7 +25,7 @@ pub mod response;
 pub mod rk4;
 pub mod torque;
 
-pub use config::{KinematicsChoice, ModelConfig, RobotConfig};
+pub use config::{ModelConfig, RobotConfig};
 pub use error::{ConfigError, ModelError};
 pub use kinematics::Kinematics;
 pub use linearize::{DecoupledPlant, LinearModel};

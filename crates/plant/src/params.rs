@@ -120,7 +120,7 @@ impl RobotParams {
         let i_b2_2d = c.m_b2_kg * (w2 + c.h2_m * c.h2_m) / 12.0;
         let i_b_prime_2d = i_b1_x + c.m_b1_kg * d_b1 * d_b1 + i_b2_2d + c.m_b2_kg * d_b2 * d_b2;
         let i_b_xy_2d = m_b_2d * w2 / 6.0;
-        if !(i_b_x > 0.0) {
+        if i_b_x.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err(ConfigError::Invalid {
                 field: "robot.l_measured_m".into(),
                 value: format!("{l}"),

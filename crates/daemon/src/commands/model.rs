@@ -7,8 +7,7 @@ use bbr_plant::model3d::{STATE_NAMES, State, Torques};
 use bbr_plant::pose_model::PoseBallBot;
 use bbr_plant::torque::decoupling_matrix;
 use bbr_plant::{
-    BallBot, DecoupledPlant, Dynamics, Kinematics, KinematicsChoice, LinearModel, RobotParams,
-    rk4_step,
+    BallBot, DecoupledPlant, Dynamics, Kinematics, LinearModel, RobotParams, rk4_step,
 };
 use clap::{Args, Subcommand, ValueEnum};
 use serde_json::{Value, json};
@@ -111,12 +110,12 @@ impl ModelArgs {
     fn load(&self) -> Result<Loaded> {
         let config = Config::load_or_embedded(self.config.config.as_deref())?;
         let params = config.robot_params()?;
-        let choice = match self.kinematics {
-            Some(KinematicsArg::Physical) => KinematicsChoice::Physical,
-            Some(KinematicsArg::Thesis) => KinematicsChoice::Thesis,
+        let kinematics = match self.kinematics {
+            Some(KinematicsArg::Physical) => Kinematics::Physical,
+            Some(KinematicsArg::Thesis) => Kinematics::Thesis,
             None => config.model.kinematics,
         };
-        let model = BallBot::new(params.model, Kinematics::from(choice));
+        let model = BallBot::new(params.model, kinematics);
         Ok(Loaded { params, model })
     }
 }
@@ -264,18 +263,18 @@ fn linearize(args: &ModelArgs, json_out: bool) -> Result<()> {
     println!("kinematics: {}", loaded.model.kinematics().name());
     println!("states: {}", STATE_NAMES.join(", "));
     println!("A (the acceleration rows; the first five rows are d(q)/dt = q'):");
-    for i in 5..10 {
+    for (i, name) in STATE_NAMES.iter().enumerate().skip(5) {
         let r: Vec<String> = (0..10)
             .map(|j| format!("{:9.4}", clean(lin.a[(i, j)])))
             .collect();
-        println!("  {:<7} {}", STATE_NAMES[i], r.join(" "));
+        println!("  {name:<7} {}", r.join(" "));
     }
     println!("B (inputs tau_1..tau_3):");
-    for i in 5..10 {
+    for (i, name) in STATE_NAMES.iter().enumerate().skip(5) {
         let r: Vec<String> = (0..3)
             .map(|j| format!("{:9.4}", clean(lin.b[(i, j)])))
             .collect();
-        println!("  {:<7} {}", STATE_NAMES[i], r.join(" "));
+        println!("  {name:<7} {}", r.join(" "));
     }
     println!("decoupled SISO plants (tau = M [tau_x, tau_y, tau_z]):");
     for (name, tf) in [
