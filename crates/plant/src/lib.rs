@@ -23,6 +23,7 @@ pub mod planar;
 pub mod pose_model;
 pub mod response;
 pub mod rk4;
+pub mod sensors;
 pub mod torque;
 
 pub use config::{ModelConfig, RobotConfig};

@@ -4,7 +4,7 @@
 //! At q = 0, q̇ = 0, τ = 0 the linearization is analytic: the velocity-product
 //! terms are quadratic in q̇ and the input term J_φᵀτ is bilinear, so only the
 //! mass matrix and the gravity stiffness survive:
-//! A = [[0, I], [−M(0)⁻¹ ∂²V/∂q², 0]], B = [[0], [M(0)⁻¹ J_φ(0)ᵀ]],
+//! `A = [[0, I], [−M(0)⁻¹ ∂²V/∂q², 0]]`, `B = [[0], [M(0)⁻¹ J_φ(0)ᵀ]]`,
 //! with ∂²V/∂q² = diag(0, 0, −m_B g l, −m_B g l, 0).
 
 use crate::error::ModelError;
