@@ -10,7 +10,14 @@
 //! and any knowledge of a particular robot model: the plant's matrices and
 //! transfer functions come in as arguments (they are built by `bbr-plant`).
 
+pub mod control;
+pub mod estimate;
+pub mod filter;
+pub mod lqr;
 pub mod lti;
+pub mod reference;
+pub mod riccati;
+pub mod siso;
 
 pub use lti::poly::Polynomial;
 pub use lti::tf::TransferFunction;

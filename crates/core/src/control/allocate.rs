@@ -1,0 +1,75 @@
+//! From virtual torques (τx, τy, τz) to the three wheel torques, within the
+//! motors' limit.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// How wheel torques beyond the limit are handled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AllocationMethod {
+    /// Each wheel torque is clipped to ±τ_max on its own (the thesis's
+    /// implicit behaviour).
+    #[default]
+    Clip,
+}
+
+/// The allocation: τ_wheels = M τ̃, then the limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocation {
+    m: Matrix3<f64>,
+    tau_max_nm: f64,
+    method: AllocationMethod,
+}
+
+/// The result of one allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocated {
+    /// Wheel torques τ1..τ3 within ±τ_max \[N m\].
+    pub wheel_nm: Vector3<f64>,
+    /// Whether any wheel was limited.
+    pub saturated: bool,
+}
+
+impl Allocation {
+    /// With the decoupling matrix `m` and the limit `tau_max_nm` (> 0).
+    pub fn new(m: Matrix3<f64>, tau_max_nm: f64, method: AllocationMethod) -> Option<Self> {
+        (tau_max_nm.is_finite() && tau_max_nm > 0.0).then_some(Self {
+            m,
+            tau_max_nm,
+            method,
+        })
+    }
+
+    /// The wheel torques for virtual torques `tau_virtual_nm`.
+    pub fn allocate(&self, tau_virtual_nm: &Vector3<f64>) -> Allocated {
+        let raw = self.m * tau_virtual_nm;
+        match self.method {
+            AllocationMethod::Clip => {
+                let wheel_nm = raw.map(|t| t.clamp(-self.tau_max_nm, self.tau_max_nm));
+                Allocated {
+                    saturated: wheel_nm != raw,
+                    wheel_nm,
+                }
+            }
+        }
+    }
+
+    /// The limit \[N m\].
+    pub fn tau_max_nm(&self) -> f64 {
+        self.tau_max_nm
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_limits_each_wheel() {
+        let a = Allocation::new(Matrix3::identity(), 3.75, AllocationMethod::Clip).unwrap();
+        let r = a.allocate(&Vector3::new(1.0, -5.0, 4.0));
+        assert_eq!(r.wheel_nm, Vector3::new(1.0, -3.75, 3.75));
+        assert!(r.saturated);
+        assert!(!a.allocate(&Vector3::new(1.0, 2.0, -3.0)).saturated);
+        assert!(Allocation::new(Matrix3::identity(), 0.0, AllocationMethod::Clip).is_none());
+    }
+}
