@@ -1,6 +1,7 @@
 //! The configuration file (`config/robot.toml`): its sections, loading, and
 //! errors that name the file, the field and the rule.
 
+use crate::design::lqr::LqrConfig;
 use bbr_plant::{ConfigError, ModelConfig, RobotConfig, RobotParams};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -22,6 +23,9 @@ pub struct Config {
     /// `[model]`: modelling choices.
     #[serde(default)]
     pub model: ModelConfig,
+    /// `[lqr]`: the LQR design's weights and rate.
+    #[serde(default)]
+    pub lqr: LqrConfig,
 }
 
 /// A configuration that cannot be used.
@@ -46,6 +50,14 @@ pub enum LoadError {
         column: usize,
         /// What is wrong (an unknown key, a missing field, a syntax error).
         message: String,
+    },
+    /// A value of the `[lqr]` section breaks a rule.
+    #[error("{origin}: {error}")]
+    InvalidLqr {
+        /// The file.
+        origin: String,
+        /// The field and the rule.
+        error: crate::design::lqr::LqrConfigError,
     },
     /// A value breaks a rule.
     #[error("{origin}: {error}")]
@@ -86,6 +98,13 @@ impl Config {
             origin: origin.to_string(),
             error,
         })?;
+        config
+            .lqr
+            .validate()
+            .map_err(|error| LoadError::InvalidLqr {
+                origin: origin.to_string(),
+                error,
+            })?;
         Ok(config)
     }
 
@@ -127,5 +146,6 @@ mod tests {
         let c = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).unwrap();
         assert_eq!(c.robot, RobotConfig::thesis());
         assert_eq!(c.model, ModelConfig::default());
+        assert_eq!(c.lqr, LqrConfig::default());
     }
 }

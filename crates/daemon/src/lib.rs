@@ -11,3 +11,6 @@
 
 pub mod commands;
 pub mod config;
+pub mod design;
+pub mod runtime;
+pub mod sim;

@@ -46,6 +46,16 @@ pub const STATE_NAMES: [&str; 10] = [
     "x_s", "y_s", "psi_x", "psi_y", "psi_z", "dx_s", "dy_s", "dpsi_x", "dpsi_y", "dpsi_z",
 ];
 
+/// A force on the body from outside (a push), at a height on the body's
+/// axis above the ball's centre.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalForce {
+    /// The force in the world frame \[N\].
+    pub force_world_n: Vector3<f64>,
+    /// Where it acts: this far along the body's axis from the ball's centre \[m\].
+    pub height_m: f64,
+}
+
 /// The nonlinear 3D ball-balancing robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BallBot {
@@ -53,6 +63,7 @@ pub struct BallBot {
     kinematics: Kinematics,
     /// r_Wi × u_Wi in the body frame, one per wheel \[m\].
     wheel_axes_body: [Vector3<f64>; 3],
+    external: ExternalForce,
 }
 
 /// Everything the equations need at one configuration.
@@ -79,7 +90,14 @@ impl BallBot {
             params,
             kinematics,
             wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+            external: ExternalForce::default(),
         }
+    }
+
+    /// The same model with an external force acting on the body (a push).
+    pub fn with_external_force(mut self, external: ExternalForce) -> Self {
+        self.external = external;
+        self
     }
 
     /// The parameters.
@@ -183,7 +201,13 @@ impl BallBot {
             + t.body_angular.transpose() * (iw * alpha0 + omega.cross(&(iw * omega)))
             + t.wheel.transpose() * wheel_bias * p.i_w
             + self.gravity_gradient(&q);
-        let rhs = t.wheel.transpose() * tau_nm - h;
+        let mut rhs = t.wheel.transpose() * tau_nm - h;
+        if self.external.force_world_n != Vector3::zeros() {
+            // Generalized force of a push: J_pointᵀ F with the point's
+            // physical velocity map (whatever the kinematics).
+            let point = body_jacobians(Kinematics::Physical, &t.frames, self.external.height_m);
+            rhs += point.linear.transpose() * self.external.force_world_n;
+        }
         match m.cholesky() {
             Some(chol) => chol.solve(&rhs),
             None => Coords::from_element(f64::NAN),

@@ -13,6 +13,7 @@
 //! q = world_from_body; inputs τ1..τ3 \[N m\].
 
 use crate::kinematics::Frames;
+pub use crate::model3d::ExternalForce;
 use crate::model3d::{BallBot, Coords, State, Torques};
 use crate::params::ModelParams;
 use crate::rk4::Dynamics;
@@ -27,6 +28,7 @@ pub type PoseState = SVector<f64, 11>;
 pub struct PoseBallBot {
     params: ModelParams,
     wheel_axes_body: [Vector3<f64>; 3],
+    external: ExternalForce,
 }
 
 impl PoseBallBot {
@@ -41,7 +43,14 @@ impl PoseBallBot {
         Self {
             params,
             wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+            external: ExternalForce::default(),
         }
+    }
+
+    /// The same model with an external force acting on the body (a push).
+    pub fn with_external_force(mut self, external: ExternalForce) -> Self {
+        self.external = external;
+        self
     }
 
     /// The parameters.
@@ -105,7 +114,16 @@ impl PoseBallBot {
         gyro.fixed_rows_mut::<3>(2)
             .copy_from(&omega.cross(&(inertia * omega)));
         let gravity = jv.transpose() * Vector3::new(0.0, 0.0, -p.m_b * p.g);
-        let rhs = jw.transpose() * tau_nm + gravity
+        // A push at height h on the body's axis: v_point = [ẋ, ẏ, 0] + ω × (h n).
+        let mut push = SVector::<f64, 5>::zeros();
+        if self.external.force_world_n != Vector3::zeros() {
+            let arm = r.column(2) * self.external.height_m;
+            push[0] = self.external.force_world_n[0];
+            push[1] = self.external.force_world_n[1];
+            push.fixed_rows_mut::<3>(2)
+                .copy_from(&arm.cross(&self.external.force_world_n));
+        }
+        let rhs = jw.transpose() * tau_nm + gravity + push
             - jv.transpose() * a0 * p.m_b
             - gyro
             - jw.transpose() * wheel_bias * p.i_w;

@@ -6,9 +6,11 @@
 
 pub mod allocate;
 pub mod lqr;
+pub mod siso;
 
 pub use allocate::{Allocation, AllocationMethod};
 pub use lqr::LqrLaw;
+pub use siso::{SisoLaw, SisoLawError};
 
 use nalgebra::{SVector, Vector3};
 

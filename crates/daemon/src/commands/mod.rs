@@ -1,5 +1,7 @@
 //! The command line: one module per command group.
 
+pub mod design;
+pub mod gains;
 pub mod model;
 
 use clap::{Parser, Subcommand};
@@ -20,11 +22,18 @@ pub enum Command {
     /// The robot's models: parameters, linearization, evaluation, open-loop simulation.
     #[command(subcommand)]
     Model(model::ModelCommand),
+    /// Designs the LQR (continuous, and discrete at the loop rate) and writes the gains file.
+    Gains(gains::GainsArgs),
+    /// Controller design checks and plots.
+    #[command(subcommand)]
+    Design(design::DesignCommand),
 }
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Model(cmd) => model::run(cmd),
+        Command::Gains(args) => gains::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Design(cmd) => design::run(&cmd),
     }
 }

@@ -101,13 +101,19 @@ pub struct ModelArgs {
     kinematics: Option<KinematicsArg>,
 }
 
-struct Loaded {
-    params: RobotParams,
-    model: BallBot,
+/// A loaded configuration and the model it describes.
+pub struct Loaded {
+    /// The whole configuration.
+    pub config: Config,
+    /// The derived parameters.
+    pub params: RobotParams,
+    /// The 3D model with the chosen kinematics.
+    pub model: BallBot,
 }
 
 impl ModelArgs {
-    fn load(&self) -> Result<Loaded> {
+    /// Loads the configuration and builds the model.
+    pub fn load(&self) -> Result<Loaded> {
         let config = Config::load_or_embedded(self.config.config.as_deref())?;
         let params = config.robot_params()?;
         let kinematics = match self.kinematics {
@@ -116,7 +122,11 @@ impl ModelArgs {
             None => config.model.kinematics,
         };
         let model = BallBot::new(params.model, kinematics);
-        Ok(Loaded { params, model })
+        Ok(Loaded {
+            config,
+            params,
+            model,
+        })
     }
 }
 
@@ -226,7 +236,7 @@ fn poly_string(c: &[f64]) -> String {
 }
 
 /// Zero for values that are zero up to rounding, so that tables do not show -0.0000.
-fn clean(v: f64) -> f64 {
+pub(crate) fn clean(v: f64) -> f64 {
     if v.abs() < 1e-12 { 0.0 } else { v }
 }
 

@@ -1,0 +1,137 @@
+//! The SISO cascade of Sec. 4.4 as a discrete control law for the loop:
+//! lead compensators on pitch, roll and yaw inside, the position
+//! controllers outside (they set the tilt references), the feedforward of
+//! the reference acceleration, and the same low-pass on the position
+//! reference (Fig. 4.26). Each block is discretized by Tustin, prewarped at
+//! its loop's crossover.
+
+use super::{ControlLaw, Reference, StateVector};
+use crate::lti::ss::DiscreteStateSpace;
+use crate::lti::tustin::{DiscretizationError, Prewarp, tustin_state_space};
+use crate::siso::design::SisoDesign;
+use nalgebra::Vector3;
+
+/// Why the SISO law could not be built.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum SisoLawError {
+    /// A block could not be discretized.
+    #[error("{block}: {source}")]
+    Discretize {
+        /// Which block.
+        block: &'static str,
+        /// Why.
+        source: DiscretizationError,
+    },
+    /// A block's transfer function could not be formed.
+    #[error("{block}: {message}")]
+    Block {
+        /// Which block.
+        block: &'static str,
+        /// Why.
+        message: String,
+    },
+}
+
+/// The discrete SISO cascade.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SisoLaw {
+    pitch: DiscreteStateSpace<1>,
+    roll: DiscreteStateSpace<1>,
+    yaw: DiscreteStateSpace<1>,
+    position_x: DiscreteStateSpace<2>,
+    position_y: DiscreteStateSpace<2>,
+    feedforward_x: DiscreteStateSpace<2>,
+    feedforward_y: DiscreteStateSpace<2>,
+    reference_filter_x: DiscreteStateSpace<2>,
+    reference_filter_y: DiscreteStateSpace<2>,
+}
+
+impl SisoLaw {
+    /// The law of `design` at the sample time `dt_s`.
+    pub fn new(design: &SisoDesign, dt_s: f64) -> Result<Self, SisoLawError> {
+        let d = |block: &'static str| move |source| SisoLawError::Discretize { block, source };
+        let at = |f: Option<f64>| f.map_or(Prewarp::None, Prewarp::AtHz);
+        let attitude_hz = Some(design.pitch.bandwidth_hz());
+        let position_hz = crate::lti::freq::margins(
+            &design.position_loop,
+            &crate::lti::freq::FrequencyGrid::covering(&design.position_loop),
+        )
+        .ok()
+        .and_then(|m| m.crossover_hz());
+        let ff = design
+            .feedforward
+            .from_acceleration()
+            .map_err(|e| SisoLawError::Block {
+                block: "feedforward",
+                message: e.to_string(),
+            })?;
+        let filter = design
+            .feedforward
+            .filter()
+            .map_err(|e| SisoLawError::Block {
+                block: "reference filter",
+                message: e.to_string(),
+            })?;
+        let ff_hz = Some(design.feedforward.natural_hz);
+        Ok(Self {
+            pitch: tustin_state_space(&design.pitch.transfer_function(), dt_s, at(attitude_hz))
+                .map_err(d("pitch lead"))?,
+            roll: tustin_state_space(&design.roll.transfer_function(), dt_s, at(attitude_hz))
+                .map_err(d("roll lead"))?,
+            yaw: tustin_state_space(
+                &design.yaw.transfer_function(),
+                dt_s,
+                at(Some(design.yaw.bandwidth_hz())),
+            )
+            .map_err(d("yaw lead"))?,
+            position_x: tustin_state_space(&design.position_controller, dt_s, at(position_hz))
+                .map_err(d("position controller"))?,
+            position_y: tustin_state_space(&design.position_controller, dt_s, at(position_hz))
+                .map_err(d("position controller"))?,
+            feedforward_x: tustin_state_space(&ff, dt_s, at(ff_hz)).map_err(d("feedforward"))?,
+            feedforward_y: tustin_state_space(&ff, dt_s, at(ff_hz)).map_err(d("feedforward"))?,
+            reference_filter_x: tustin_state_space(&filter, dt_s, at(ff_hz))
+                .map_err(d("reference filter"))?,
+            reference_filter_y: tustin_state_space(&filter, dt_s, at(ff_hz))
+                .map_err(d("reference filter"))?,
+        })
+    }
+}
+
+impl ControlLaw for SisoLaw {
+    /// Positions (x_S → ψy, y_S → ψx) outside, angles inside. The y plane
+    /// mirrors the x plane: +ψx moves the ball towards +y as +ψy towards +x
+    /// (so the same K_xS serves both), while the pitch plant's sign is the
+    /// roll plant's negated (K_ψx = −K_ψy).
+    fn update(&mut self, x: &StateVector, r: &Reference) -> Vector3<f64> {
+        let x_ref = self.reference_filter_x.step(r.state[0]);
+        let y_ref = self.reference_filter_y.step(r.state[1]);
+        let psi_y_ref = self.position_x.step(x_ref - x[0])
+            + self.feedforward_x.step(r.accel_m_s2[0])
+            + r.state[3];
+        let psi_x_ref = self.position_y.step(y_ref - x[1])
+            + self.feedforward_y.step(r.accel_m_s2[1])
+            + r.state[2];
+        Vector3::new(
+            self.pitch.step(psi_x_ref - x[2]),
+            self.roll.step(psi_y_ref - x[3]),
+            self.yaw.step(r.state[4] - x[4]),
+        )
+    }
+
+    fn reset(&mut self) {
+        for s in [&mut self.pitch, &mut self.roll, &mut self.yaw] {
+            s.reset();
+        }
+        for s in [
+            &mut self.position_x,
+            &mut self.position_y,
+            &mut self.feedforward_x,
+            &mut self.feedforward_y,
+            &mut self.reference_filter_x,
+            &mut self.reference_filter_y,
+        ] {
+            s.reset();
+        }
+    }
+}

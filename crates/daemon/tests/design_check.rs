@@ -1,0 +1,148 @@
+//! The requirement check (issue: control design, must-show 4 and 5).
+
+use bbr_core::siso::design::SisoSpec;
+use bbr_daemon::config::Config;
+use bbr_daemon::design::check::{Report, check_lqr, check_siso};
+use bbr_daemon::design::lqr::LqrConfig;
+use bbr_plant::{BallBot, Kinematics};
+use std::process::Command;
+
+fn model(kin: Kinematics) -> BallBot {
+    let c = Config::load_or_embedded(None).unwrap();
+    BallBot::new(c.robot_params().unwrap().model, kin)
+}
+
+fn value(r: &Report, req: u8, subject: &str, quantity: &str) -> f64 {
+    r.find(req, subject, quantity)
+        .unwrap_or_else(|| panic!("no row {req} {subject} {quantity}"))
+        .value
+        .unwrap_or(f64::INFINITY)
+}
+
+/// The thesis's figures with its kinematics: the SISO loops' phase margins
+/// (62°, 62°, 44°), the LQR's inverse step (about 3.5 s, Fig. 4.2), the SISO
+/// cascade's (just above 2 s, Fig. 4.30), and the disturbance torques
+/// (Fig. 4.6-4.7: far below the nominal and the maximum torque with the LQR;
+/// Fig. 4.31-4.32: near 2.6 N m at 5° and saturating at 15° with SISO).
+#[test]
+fn thesis_kinematics_figures() {
+    let m = model(Kinematics::Thesis);
+    let (lqr, _) = check_lqr(&m, &LqrConfig::default()).unwrap();
+    let (siso, _) = check_siso(&m, &SisoSpec::thesis()).unwrap();
+    assert!((value(&siso, 1, "SISO pitch", "phase margin") - 62.0).abs() < 1.0);
+    assert!((value(&siso, 1, "SISO yaw", "phase margin") - 62.0).abs() < 1.0);
+    assert!((value(&siso, 1, "SISO position", "phase margin") - 44.0).abs() < 1.0);
+    // The position loop's gain margin is finite (about 8 dB), not infinite.
+    let gm = value(&siso, 1, "SISO position", "gain margin (gain increase)");
+    assert!((gm - 8.1).abs() < 0.2, "{gm}");
+    let t_lqr = value(&lqr, 4, "inverse step", "settling");
+    assert!((3.0..4.0).contains(&t_lqr), "{t_lqr}");
+    let t_siso = value(&siso, 4, "inverse step", "settling");
+    assert!((2.0..3.0).contains(&t_siso), "{t_siso}");
+    let lqr5 = value(&lqr, 5, "roll disturbance 5", "peak");
+    let lqr15 = value(&lqr, 5, "roll disturbance 15", "peak");
+    assert!(lqr5 < 1.74 && lqr15 < 3.75, "{lqr5} {lqr15}");
+    let siso5 = value(&siso, 5, "roll disturbance 5", "peak");
+    let siso15 = value(&siso, 5, "roll disturbance 15", "peak");
+    assert!((2.0..3.75).contains(&siso5), "{siso5}");
+    assert!(siso15 > 3.75, "{siso15}");
+    // Requirement 2 of the LQR: the thesis's per-coordinate PD loop passes
+    // it, the loop broken at the plant input (the whole state feedback) does not.
+    assert!(value(&lqr, 2, "LQR, pitch PD", "max |S|") <= -14.0);
+    let s_input = value(&lqr, 2, "LQR, loop at the pitch input", "max |S|");
+    assert!((s_input - -11.24).abs() < 0.05, "{s_input}");
+    // The LQR's guaranteed margins at the plant input: PM ≥ 60°, GM infinite upward.
+    assert!(value(&lqr, 1, "LQR, loop at the pitch input", "phase margin") >= 60.0);
+    assert!(
+        value(
+            &lqr,
+            1,
+            "LQR, loop at the pitch input",
+            "gain margin (gain increase)"
+        )
+        .is_infinite()
+    );
+}
+
+/// On the default (physical) model: the same weights give a stable design,
+/// and the thesis's SISO controllers still stabilize it.
+#[test]
+fn physical_model_figures() {
+    let m = model(Kinematics::Physical);
+    let (lqr, gains) = check_lqr(&m, &LqrConfig::default()).unwrap();
+    assert!(gains.poles.iter().all(|p| p.re < 0.0));
+    assert!(
+        lqr.find(1, "LQR, loop at the pitch input", "closed loop")
+            .unwrap()
+            .pass
+    );
+    let (siso, _) = check_siso(&m, &SisoSpec::thesis()).unwrap();
+    for subject in ["SISO pitch", "SISO yaw", "SISO position"] {
+        assert!(
+            siso.find(1, subject, "closed loop stable").unwrap().pass,
+            "{subject}"
+        );
+    }
+    // It settles faster than the 2 s lower bound: the physical plant is faster.
+    let t = value(&siso, 4, "inverse step", "settling");
+    assert!(t < 2.0, "{t}");
+    assert!(!siso.pass());
+}
+
+#[test]
+fn design_check_prints_both_and_exits_1_when_one_fails() {
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["design", "check"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("LQR controller, physical kinematics"));
+    assert!(text.contains("SISO controller, physical kinematics"));
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args([
+            "design",
+            "check",
+            "--controller",
+            "siso",
+            "--kinematics",
+            "thesis",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v[0]["controller"], "siso");
+    assert!(v[0]["rows"].as_array().unwrap().len() > 10);
+}
+
+#[test]
+fn gains_command_writes_a_loadable_file_and_json() {
+    let dir = std::env::temp_dir().join(format!("bbr-gains-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("gains.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["gains", "--kinematics", "thesis", "--json", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["k"].as_array().unwrap().len(), 3);
+    assert_eq!(v["k"][0].as_array().unwrap().len(), 10);
+    assert_eq!(v["k_discrete"].as_array().unwrap().len(), 3);
+    assert_eq!(v["poles"].as_array().unwrap().len(), 10);
+    assert!(v["residual"].as_f64().unwrap() < 1e-10);
+    assert!((v["k"][0][4].as_f64().unwrap() + 4.1350).abs() < 1e-4);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let file: bbr_daemon::design::gains_file::GainsFile = toml::from_str(&text).unwrap();
+    assert_eq!(file.design.kinematics, Kinematics::Thesis);
+    assert_eq!(file.design.lqr.rho, 0.25);
+    assert!(file.design.params_hash.starts_with("sha256:"));
+    assert_eq!(file.gains.k[0][4], v["k"][0][4].as_f64().unwrap());
+    std::fs::remove_dir_all(&dir).ok();
+}
