@@ -146,3 +146,61 @@ fn gains_command_writes_a_loadable_file_and_json() {
     assert_eq!(file.gains.k[0][4], v["k"][0][4].as_f64().unwrap());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn bode_writes_svg_and_csv_and_refuses_an_lqr_position_loop() {
+    let dir = std::env::temp_dir().join(format!("bbr-bode-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("pitch.svg");
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args([
+            "design",
+            "bode",
+            "--loop",
+            "pitch",
+            "--kinematics",
+            "thesis",
+            "--csv",
+            "-",
+            "--svg",
+        ])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = String::from_utf8_lossy(&out.stdout);
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("frequency_hz,magnitude_db,phase_deg"));
+    // The crossover of the thesis's pitch loop is at 9 Hz: |L| changes sign there.
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+            (c[0], c[1])
+        })
+        .collect();
+    let cross = rows
+        .windows(2)
+        .find(|w| w[0].1 > 0.0 && w[1].1 <= 0.0)
+        .unwrap();
+    assert!((cross[0].0 - 9.0).abs() < 0.2, "{cross:?}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("<svg") && text.contains("frequency [Hz]"));
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args([
+            "design",
+            "bode",
+            "--loop",
+            "position",
+            "--controller",
+            "lqr",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no separate position loop"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -12,6 +12,47 @@ use std::process::ExitCode;
 pub enum DesignCommand {
     /// The five requirements of Sec. 4.2.1 for a controller; exit status 1 when one fails.
     Check(CheckArgs),
+    /// A loop's Bode plot (SVG) and its numbers (CSV), with its margins.
+    Bode(BodeArgs),
+}
+
+/// The loop on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum LoopArg {
+    /// Pitch (the LQR: the loop broken at the pitch input).
+    Pitch,
+    /// Yaw.
+    Yaw,
+    /// Position (SISO only).
+    Position,
+}
+
+/// A single controller on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum OneControllerArg {
+    /// The LQR.
+    Lqr,
+    /// The SISO cascade.
+    Siso,
+}
+
+/// `bbr design bode` arguments.
+#[derive(Debug, Args)]
+pub struct BodeArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Which loop.
+    #[arg(long = "loop", value_enum)]
+    loop_name: LoopArg,
+    /// Which controller.
+    #[arg(long, value_enum, default_value = "siso")]
+    controller: OneControllerArg,
+    /// Write the picture here (SVG).
+    #[arg(long)]
+    svg: Option<std::path::PathBuf>,
+    /// Write the numbers here (CSV, - for standard output).
+    #[arg(long)]
+    csv: Option<String>,
 }
 
 /// The controller on the command line.
@@ -75,9 +116,68 @@ fn print_report(r: &Report) {
     }
 }
 
+fn bode(args: &BodeArgs) -> Result<ExitCode> {
+    use crate::design::bode_plot::{bode_rows, to_csv, write_svg};
+    use crate::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
+    let loaded = args.model.load()?;
+    let which = match args.loop_name {
+        LoopArg::Pitch => LoopName::Pitch,
+        LoopArg::Yaw => LoopName::Yaw,
+        LoopArg::Position => LoopName::Position,
+    };
+    let l = match args.controller {
+        OneControllerArg::Lqr => lqr_loop(&loaded.model, &loaded.config.lqr, which)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "the LQR has no separate position loop: its pitch-input loop (--loop pitch) includes the position feedback"
+            )
+        })?,
+        OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
+    };
+    let rows = bode_rows(&l);
+    let title = format!(
+        "{:?} loop, {:?} controller, {} kinematics",
+        args.loop_name,
+        args.controller,
+        loaded.model.kinematics().name()
+    );
+    if let Some(svg) = &args.svg {
+        write_svg(&rows, &title, svg)?;
+    }
+    match args.csv.as_deref() {
+        Some("-") => print!("{}", to_csv(&rows)),
+        Some(path) => std::fs::write(path, to_csv(&rows))
+            .map_err(|e| anyhow::anyhow!("cannot write {path}: {e}"))?,
+        None => {}
+    }
+    if args.csv.as_deref() != Some("-") {
+        let m = loop_margins(&l)?;
+        let gm = |g: Option<bbr_core::lti::freq::GainMargin>| {
+            g.map_or("undefined (closed loop unstable)".to_string(), |g| {
+                format!("{:.2} dB", g.db)
+            })
+        };
+        println!("{title}");
+        println!("  closed loop stable: {}", m.closed_loop_stable);
+        println!(
+            "  crossover: {}",
+            m.crossover_hz()
+                .map_or("none".into(), |f| format!("{f:.3} Hz"))
+        );
+        println!("  phase margin: {:.2} deg", m.phase_margin_deg);
+        println!(
+            "  gain margin: up {}, down {}",
+            gm(m.upward_gain_margin),
+            gm(m.downward_gain_margin)
+        );
+        println!("  modulus margin: {:.3}", m.modulus_margin);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs `bbr design ...`.
 pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
     match cmd {
+        DesignCommand::Bode(args) => bode(args),
         DesignCommand::Check(args) => {
             let loaded = args.model.load()?;
             let mut reports = Vec::new();

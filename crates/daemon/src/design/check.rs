@@ -375,6 +375,48 @@ pub fn check_lqr(model: &BallBot, config: &LqrConfig) -> Result<(Report, LqrGain
     ))
 }
 
+/// Which loop a Bode plot shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopName {
+    /// The pitch loop (the LQR: broken at the pitch input).
+    Pitch,
+    /// The yaw loop.
+    Yaw,
+    /// The SISO position loop (the LQR has none of its own).
+    Position,
+}
+
+/// The LQR's loop gains: `(pitch input, yaw input)`.
+pub fn lqr_loop(
+    model: &BallBot,
+    config: &LqrConfig,
+    which: LoopName,
+) -> Result<Option<TransferFunction>, CheckError> {
+    let gains = design_lqr(model, config)?;
+    let lin = LinearModel::upright(model)?;
+    let p = model.params();
+    let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    Ok(match which {
+        LoopName::Pitch => Some(state_feedback_loop(y_plane(&lin, &m), &gains.k_decoupled)?),
+        LoopName::Yaw => Some(yaw_feedback_loop(&lin, &gains.k_decoupled, &m)?),
+        LoopName::Position => None,
+    })
+}
+
+/// The SISO design's loop gain.
+pub fn siso_loop(
+    model: &BallBot,
+    spec: &SisoSpec,
+    which: LoopName,
+) -> Result<TransferFunction, CheckError> {
+    let design = design_siso(&siso_plants(model)?, spec)?;
+    Ok(match which {
+        LoopName::Pitch => design.pitch_loop,
+        LoopName::Yaw => design.yaw_loop,
+        LoopName::Position => design.position_loop,
+    })
+}
+
 /// The SISO plants of a model.
 pub fn siso_plants(model: &BallBot) -> Result<SisoPlants, CheckError> {
     let d = DecoupledPlant::of(model)?;
@@ -506,4 +548,12 @@ pub fn check_siso(model: &BallBot, spec: &SisoSpec) -> Result<(Report, SisoDesig
         },
         design,
     ))
+}
+
+/// The margins of a loop gain.
+pub fn loop_margins(l: &TransferFunction) -> Result<bbr_core::lti::freq::Margins, CheckError> {
+    Ok(
+        bbr_core::lti::freq::margins(l, &bbr_core::lti::freq::FrequencyGrid::covering(l))
+            .map_err(bbr_core::siso::design::DesignError::from)?,
+    )
 }
