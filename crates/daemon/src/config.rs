@@ -26,6 +26,66 @@ pub struct Config {
     /// `[lqr]`: the LQR design's weights and rate.
     #[serde(default)]
     pub lqr: LqrConfig,
+    /// `[reference]`: the reference generator's limits.
+    #[serde(default)]
+    pub reference: ReferenceConfig,
+}
+
+/// The `[reference]` section: the 4th-order reference generator's limits
+/// (Sec. 4.4.4: 1 m/s and 4 m/s²; the jerk and snap limits are bbr's).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceConfig {
+    /// Maximum speed \[m/s\].
+    pub velocity_m_s: f64,
+    /// Maximum acceleration \[m/s²\].
+    pub acceleration_m_s2: f64,
+    /// Maximum jerk \[m/s³\].
+    pub jerk_m_s3: f64,
+    /// Maximum snap \[m/s⁴\].
+    pub snap_m_s4: f64,
+}
+
+impl Default for ReferenceConfig {
+    fn default() -> Self {
+        Self {
+            velocity_m_s: 1.0,
+            acceleration_m_s2: 0.8,
+            jerk_m_s3: 50.0,
+            snap_m_s4: 1000.0,
+        }
+    }
+}
+
+impl ReferenceConfig {
+    /// The limits, or the first that is not positive and finite.
+    pub fn limits(&self) -> Result<bbr_core::reference::ReferenceLimits, ConfigError> {
+        for (field, v) in [
+            ("velocity_m_s", self.velocity_m_s),
+            ("acceleration_m_s2", self.acceleration_m_s2),
+            ("jerk_m_s3", self.jerk_m_s3),
+            ("snap_m_s4", self.snap_m_s4),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::Invalid {
+                    field: format!("reference.{field}"),
+                    value: format!("{v}"),
+                    rule: "must be positive and finite".into(),
+                });
+            }
+        }
+        bbr_core::reference::ReferenceLimits::new(
+            self.velocity_m_s,
+            self.acceleration_m_s2,
+            self.jerk_m_s3,
+            self.snap_m_s4,
+        )
+        .map_err(|e| ConfigError::Invalid {
+            field: "reference".into(),
+            value: String::new(),
+            rule: e.to_string(),
+        })
+    }
 }
 
 /// A configuration that cannot be used.

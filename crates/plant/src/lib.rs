@@ -24,6 +24,7 @@ pub mod pose_model;
 pub mod response;
 pub mod rk4;
 pub mod sensors;
+pub mod spd_solve;
 pub mod torque;
 
 pub use config::{ModelConfig, RobotConfig};

@@ -208,10 +208,7 @@ impl BallBot {
             let point = body_jacobians(Kinematics::Physical, &t.frames, self.external.height_m);
             rhs += point.linear.transpose() * self.external.force_world_n;
         }
-        match m.cholesky() {
-            Some(chol) => chol.solve(&rhs),
-            None => Coords::from_element(f64::NAN),
-        }
+        crate::spd_solve::solve_spd5(&m, &rhs).unwrap_or(Coords::from_element(f64::NAN))
     }
 
     /// The body's centre of mass in the world \[m\].

@@ -88,49 +88,85 @@ impl PoseBallBot {
     }
 
     /// The time derivative of the speeds s for state `x` and torques `tau_nm`.
+    ///
+    /// Written out on stack arrays (it is the simulator's hot spot): with
+    /// J_v = [e_x, e_y, −[l n]×] the body's centre-of-mass map and the wheel
+    /// rows j_i = [w_y/r_S, −w_x/r_S, −w] (w = R d_i / r_W),
+    /// M = diag(m_S + I_S/r_S², m_S + I_S/r_S², I_world) + m_B J_vᵀJ_v + I_w Σ j_iᵀ j_i,
+    /// rhs = Σ j_i τ_i + J_vᵀ(−m_B g e_z) + push − m_B J_vᵀ (ω × (ω × l n))
+    ///       − [0; ω × I ω] − I_w Σ j_i (ω × w)·(ω_S − ω).
     pub fn speed_derivative(&self, x: &PoseState, tau_nm: &Torques) -> SVector<f64, 5> {
         let p = &self.params;
         let r = Self::world_from_body(x);
-        let s: SVector<f64, 5> = x.fixed_rows::<5>(6).into_owned();
-        let omega: Vector3<f64> = s.fixed_rows::<3>(2).into_owned();
-        let (jv, jw) = self.maps(&r);
+        let (vx, vy) = (x[6], x[7]);
+        let omega = Vector3::new(x[8], x[9], x[10]);
+        let ln = r.column(2) * p.l;
+        // J_v rows (3 × 5).
+        let jv = [
+            [1.0, 0.0, 0.0, ln[2], -ln[1]],
+            [0.0, 1.0, -ln[2], 0.0, ln[0]],
+            [0.0, 0.0, ln[1], -ln[0], 0.0],
+        ];
+        let omega_s = Vector3::new(-vy, vx, 0.0) / p.r_s;
+        let rel = omega_s - omega;
+        let mut jw = [[0.0f64; 5]; 3];
+        let mut wheel_bias = [0.0f64; 3];
+        for (i, d) in self.wheel_axes_body.iter().enumerate() {
+            let w = r * d / p.r_w;
+            jw[i] = [w[1] / p.r_s, -w[0] / p.r_s, -w[0], -w[1], -w[2]];
+            wheel_bias[i] = omega.cross(&w).dot(&rel);
+        }
         let inertia =
             r * Matrix3::from_diagonal(&Vector3::new(p.i_b_x, p.i_b_y, p.i_b_z)) * r.transpose();
-        let mut m = jv.transpose() * jv * p.m_b + jw.transpose() * jw * p.i_w;
-        let mut block = m.fixed_view_mut::<3, 3>(2, 2);
-        block += inertia;
+        let mut m = SMatrix::<f64, 5, 5>::zeros();
+        for a in 0..5 {
+            for b in a..5 {
+                let mut v = 0.0;
+                for row in &jv {
+                    v += p.m_b * row[a] * row[b];
+                }
+                for row in &jw {
+                    v += p.i_w * row[a] * row[b];
+                }
+                m[(a, b)] = v;
+                m[(b, a)] = v;
+            }
+        }
         let ball = p.m_s + p.i_s / (p.r_s * p.r_s);
         m[(0, 0)] += ball;
         m[(1, 1)] += ball;
-        let ln = r.column(2) * p.l;
-        let a0 = omega.cross(&omega.cross(&ln));
-        let omega_s = Vector3::new(-s[1], s[0], 0.0) / p.r_s;
-        let mut wheel_bias = Vector3::zeros();
-        for (i, d) in self.wheel_axes_body.iter().enumerate() {
-            let w = r * d / p.r_w;
-            wheel_bias[i] = omega.cross(&w).dot(&(omega_s - omega));
+        for a in 0..3 {
+            for b in 0..3 {
+                m[(2 + a, 2 + b)] += inertia[(a, b)];
+            }
         }
-        let mut gyro = SVector::<f64, 5>::zeros();
-        gyro.fixed_rows_mut::<3>(2)
-            .copy_from(&omega.cross(&(inertia * omega)));
-        let gravity = jv.transpose() * Vector3::new(0.0, 0.0, -p.m_b * p.g);
+        let a0 = omega.cross(&omega.cross(&ln));
+        let gyro = omega.cross(&(inertia * omega));
+        // The force on the centre of mass: gravity minus the velocity-product inertia.
+        let f = Vector3::new(0.0, 0.0, -p.m_b * p.g) - a0 * p.m_b;
+        let mut rhs = SVector::<f64, 5>::zeros();
+        for c in 0..5 {
+            let mut v = jv[0][c] * f[0] + jv[1][c] * f[1] + jv[2][c] * f[2];
+            for i in 0..3 {
+                v += jw[i][c] * (tau_nm[i] - p.i_w * wheel_bias[i]);
+            }
+            rhs[c] = v;
+        }
+        for a in 0..3 {
+            rhs[2 + a] -= gyro[a];
+        }
         // A push at height h on the body's axis: v_point = [ẋ, ẏ, 0] + ω × (h n).
-        let mut push = SVector::<f64, 5>::zeros();
         if self.external.force_world_n != Vector3::zeros() {
             let arm = r.column(2) * self.external.height_m;
-            push[0] = self.external.force_world_n[0];
-            push[1] = self.external.force_world_n[1];
-            push.fixed_rows_mut::<3>(2)
-                .copy_from(&arm.cross(&self.external.force_world_n));
+            let fe = self.external.force_world_n;
+            rhs[0] += fe[0];
+            rhs[1] += fe[1];
+            let t = arm.cross(&fe);
+            for a in 0..3 {
+                rhs[2 + a] += t[a];
+            }
         }
-        let rhs = jw.transpose() * tau_nm + gravity + push
-            - jv.transpose() * a0 * p.m_b
-            - gyro
-            - jw.transpose() * wheel_bias * p.i_w;
-        match m.cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => SVector::<f64, 5>::from_element(f64::NAN),
-        }
+        crate::spd_solve::solve_spd5(&m, &rhs).unwrap_or(SVector::<f64, 5>::from_element(f64::NAN))
     }
 
     /// Total energy \[J\] from each body's velocities and the body's height.

@@ -9,7 +9,7 @@ pub mod lqr;
 pub mod siso;
 
 pub use allocate::{Allocation, AllocationMethod};
-pub use lqr::LqrLaw;
+pub use lqr::{LqrFeedforward, LqrLaw};
 pub use siso::{SisoLaw, SisoLawError};
 
 use nalgebra::{SVector, Vector3};

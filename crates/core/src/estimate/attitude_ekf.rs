@@ -387,7 +387,14 @@ impl AttitudeEkf {
                 return self.last_update;
             }
         }
-        let k = pht * s_inv;
+        let mut k = pht * s_inv;
+        // The accelerometer cannot see the heading: tilt innovations must not
+        // move the yaw or its gyro bias (a Schmidt update of those states).
+        // Through the tilt-dependent Euler rates they would otherwise pick
+        // up cross-covariance during turns and drift; the Joseph form below
+        // keeps P consistent for this gain.
+        k.row_mut(2).fill(0.0);
+        k.row_mut(5).fill(0.0);
         self.x += k * innov;
         // Joseph form: (I − K H) P (I − K H)ᵀ + K R Kᵀ, H = [I₂ 0].
         let mut ikh = Matrix6::identity();

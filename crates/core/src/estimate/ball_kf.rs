@@ -18,13 +18,20 @@
 //! held over the tick (σ_a² = c² σ_ψ² + d² σ_τ², Q += σ_a²\[\[T⁴/4, T³/2\],
 //! \[T³/2, T²\]\]). Measurement: the odometry's position, variance σ_p².
 //!
+//! A third state per axis, the offset b of the tilt estimate (an
+//! accelerometer bias or a mounting error: the attitude filters take "level"
+//! from the accelerometer, so they cannot see it), enters as a = c (ψ − b) + d τ
+//! and walks slowly (density `tilt_offset_walk_rad_sqrt_s`). It is observable
+//! through the ball: a tilt the estimate does not show makes the ball
+//! accelerate. The loop subtracts it from the attitude estimate.
+//!
 //! In the loop: at tick k, [`BallKf::step`] predicts over the last tick with
 //! the tilt and torque that were held during it, then updates with the
 //! odometry's position at k (or only predicts when there is none).
 //! Fixed-size, no allocation, constant time.
 
 use super::{EstimatorError, finite, non_negative, positive};
-use nalgebra::{Matrix2, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// One axis's linear model: a = c·ψ + d·τ.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,6 +63,11 @@ pub struct BallKfSettings {
     pub initial_position_std_m: f64,
     /// Initial velocity σ \[m/s\].
     pub initial_velocity_std_m_s: f64,
+    /// Random-walk density of the tilt estimate's offset \[rad/√s\] (0: the
+    /// offset is a constant to be found).
+    pub tilt_offset_walk_rad_sqrt_s: f64,
+    /// Initial σ of the tilt estimate's offset \[rad\] (0: no offset state).
+    pub initial_tilt_offset_std_rad: f64,
 }
 
 impl BallKfSettings {
@@ -73,6 +85,8 @@ impl BallKfSettings {
                 position_std_m: 1e-3,
                 initial_position_std_m: 0.01,
                 initial_velocity_std_m_s: 0.1,
+                tilt_offset_walk_rad_sqrt_s: 1e-4,
+                initial_tilt_offset_std_rad: 1f64.to_radians(),
             },
         }
     }
@@ -109,6 +123,14 @@ impl BallKfSettings {
         positive("position_std_m", self.position_std_m)?;
         positive("initial_position_std_m", self.initial_position_std_m)?;
         positive("initial_velocity_std_m_s", self.initial_velocity_std_m_s)?;
+        non_negative(
+            "tilt_offset_walk_rad_sqrt_s",
+            self.tilt_offset_walk_rad_sqrt_s,
+        )?;
+        non_negative(
+            "initial_tilt_offset_std_rad",
+            self.initial_tilt_offset_std_rad,
+        )?;
         Ok(())
     }
 }
@@ -152,6 +174,18 @@ impl BallKfSettingsBuilder {
         self
     }
     /// Initial velocity σ \[m/s\].
+    pub fn tilt_offset_walk_rad_sqrt_s(mut self, v: f64) -> Self {
+        self.s.tilt_offset_walk_rad_sqrt_s = v;
+        self
+    }
+
+    /// Initial σ of the tilt estimate's offset \[rad\] (0 disables the offset state).
+    pub fn initial_tilt_offset_std_rad(mut self, v: f64) -> Self {
+        self.s.initial_tilt_offset_std_rad = v;
+        self
+    }
+
+    /// Initial velocity σ \[m/s\].
     pub fn initial_velocity_std_m_s(mut self, v: f64) -> Self {
         self.s.initial_velocity_std_m_s = v;
         self
@@ -163,35 +197,42 @@ impl BallKfSettingsBuilder {
     }
 }
 
-/// One axis: state (p, v).
+/// One axis: state (p, v, b), b the offset of the tilt estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct AxisKf {
     model: BallAxisModel,
-    x: Vector2<f64>,
-    p: Matrix2<f64>,
-    phi: Matrix2<f64>,
-    gamma: Vector2<f64>,
-    q: Matrix2<f64>,
+    x: Vector3<f64>,
+    p: Matrix3<f64>,
+    phi: Matrix3<f64>,
+    gamma: Vector3<f64>,
+    q: Matrix3<f64>,
     r: f64,
 }
 
 impl AxisKf {
     fn new(s: &BallKfSettings, model: BallAxisModel) -> Self {
         let t = s.dt_s;
+        let c = model.accel_per_tilt_m_s2_rad;
         let q2 = s.accel_noise_density_m_s2_sqrt_hz.powi(2);
-        let sa2 = (model.accel_per_tilt_m_s2_rad * s.tilt_std_rad).powi(2)
+        let sa2 = (c * s.tilt_std_rad).powi(2)
             + (model.accel_per_torque_m_s2_nm * s.torque_std_nm).powi(2);
-        let gamma = Vector2::new(t * t / 2.0, t);
-        let q = Matrix2::new(t.powi(3) / 3.0, t * t / 2.0, t * t / 2.0, t) * q2
-            + gamma * gamma.transpose() * sa2;
+        let gamma = Vector3::new(t * t / 2.0, t, 0.0);
+        let mut q = Matrix3::zeros();
+        q.fixed_view_mut::<2, 2>(0, 0)
+            .copy_from(&(Matrix2::new(t.powi(3) / 3.0, t * t / 2.0, t * t / 2.0, t) * q2));
+        q += gamma * gamma.transpose() * sa2;
+        q[(2, 2)] = s.tilt_offset_walk_rad_sqrt_s.powi(2) * t;
+        // a = c (ψ − b) + d τ: the offset enters like a tilt, with the opposite sign.
+        let phi = Matrix3::new(1.0, t, -c * t * t / 2.0, 0.0, 1.0, -c * t, 0.0, 0.0, 1.0);
         Self {
             model,
-            x: Vector2::zeros(),
-            p: Matrix2::from_diagonal(&Vector2::new(
+            x: Vector3::zeros(),
+            p: Matrix3::from_diagonal(&Vector3::new(
                 s.initial_position_std_m.powi(2),
                 s.initial_velocity_std_m_s.powi(2),
+                s.initial_tilt_offset_std_rad.powi(2),
             )),
-            phi: Matrix2::new(1.0, t, 0.0, 1.0),
+            phi,
             gamma,
             q,
             r: s.position_std_m.powi(2),
@@ -213,10 +254,13 @@ impl AxisKf {
         if s.is_nan() || s <= 0.0 || !z.is_finite() {
             return;
         }
-        let k = Vector2::new(self.p[(0, 0)], self.p[(1, 0)]) / s;
+        let k: Vector3<f64> = self.p.column(0) / s;
         self.x += k * (z - self.x[0]);
-        let ikh = Matrix2::new(1.0 - k[0], 0.0, -k[1], 1.0);
-        let p = ikh * self.p * ikh.transpose() + k * k.transpose() * self.r;
+        let mut ikh = Matrix3::<f64>::identity();
+        for i in 0..3 {
+            ikh[(i, 0)] -= k[i];
+        }
+        let p: Matrix3<f64> = ikh * self.p * ikh.transpose() + k * k.transpose() * self.r;
         self.p = (p + p.transpose()) * 0.5;
     }
 }
@@ -232,6 +276,9 @@ pub struct BallEstimate {
     pub position_std_m: Vector2<f64>,
     /// σ of the velocity estimates \[m/s\].
     pub velocity_std_m_s: Vector2<f64>,
+    /// The offsets of the tilt estimate (ψx, ψy) found through the ball
+    /// \[rad\]: subtract them from the attitude estimate.
+    pub tilt_offset_rad: Vector2<f64>,
 }
 
 /// The ball's position/velocity Kalman filter (two independent axes).
@@ -262,8 +309,8 @@ impl BallKf {
     pub fn reset(&mut self, position_m: &Vector2<f64>, velocity_m_s: &Vector2<f64>) {
         self.x = AxisKf::new(&self.s, self.s.x_axis);
         self.y = AxisKf::new(&self.s, self.s.y_axis);
-        self.x.x = Vector2::new(position_m[0], velocity_m_s[0]);
-        self.y.x = Vector2::new(position_m[1], velocity_m_s[1]);
+        self.x.x = Vector3::new(position_m[0], velocity_m_s[0], 0.0);
+        self.y.x = Vector3::new(position_m[1], velocity_m_s[1], 0.0);
     }
 
     /// The prediction over one tick with the attitude `psi_rad` (ψx, ψy, ψz)
@@ -304,6 +351,8 @@ impl BallKf {
             velocity_m_s: Vector2::new(self.x.x[1], self.y.x[1]),
             position_std_m: Vector2::new(self.x.p[(0, 0)].sqrt(), self.y.p[(0, 0)].sqrt()),
             velocity_std_m_s: Vector2::new(self.x.p[(1, 1)].sqrt(), self.y.p[(1, 1)].sqrt()),
+            // The x axis runs on ψy, the y axis on ψx.
+            tilt_offset_rad: Vector2::new(self.y.x[2], self.x.x[2]),
         }
     }
 }

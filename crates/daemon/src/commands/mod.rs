@@ -3,6 +3,7 @@
 pub mod design;
 pub mod gains;
 pub mod model;
+pub mod sim;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +25,8 @@ pub enum Command {
     Model(model::ModelCommand),
     /// Designs the LQR (continuous, and discrete at the loop rate) and writes the gains file.
     Gains(gains::GainsArgs),
+    /// Runs the control loop against the simulated robot (the main job).
+    Sim(Box<sim::SimArgs>),
     /// Controller design checks and plots.
     #[command(subcommand)]
     Design(design::DesignCommand),
@@ -35,5 +38,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Model(cmd) => model::run(cmd),
         Command::Gains(args) => gains::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Design(cmd) => design::run(&cmd),
+        Command::Sim(args) => sim::run(&args),
     }
 }

@@ -1,5 +1,9 @@
 //! The robot's control loop, shared by `bbr sim` and `bbr run`: the clock
-//! abstraction and one tick of sensing, estimating, controlling and
-//! allocating.
+//! abstraction, the sensor frame, the estimators and one tick of sensing,
+//! estimating, controlling and allocating.
 
+pub mod assemble;
 pub mod clock;
+pub mod control_loop;
+pub mod estimator;
+pub mod frame;

@@ -4,3 +4,7 @@
 pub mod mcap_log;
 pub mod plot;
 pub mod record;
+pub mod robot;
+pub mod run;
+pub mod scenario;
+pub mod summary;

@@ -1,0 +1,279 @@
+//! `bbr sim`: the robot's control loop against the simulated robot.
+
+use super::model::ModelArgs;
+use crate::design::gains_file::{GainsFile, params_hash};
+use crate::runtime::assemble::LoopChoices;
+use crate::runtime::control_loop::ControllerKind;
+use crate::runtime::estimator::EstimatorKind;
+use crate::sim::mcap_log::McapLogger;
+use crate::sim::plot::write_plots;
+use crate::sim::record::TickRecord;
+use crate::sim::run::{SimSetup, run as run_sim};
+use crate::sim::scenario::{Scenario, ScenarioKind};
+use crate::sim::summary::Summary;
+use anyhow::{Context, Result, bail};
+use bbr_plant::sensors::profile::SensorProfile;
+use clap::{Args, ValueEnum};
+use nalgebra::SMatrix;
+use std::path::PathBuf;
+
+/// The controller on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimController {
+    /// The LQR.
+    Lqr,
+    /// The SISO cascade.
+    Siso,
+    /// No controller.
+    None,
+}
+
+/// The estimator on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimEstimator {
+    /// The true state.
+    Truth,
+    /// The complementary filter and odometry (the thesis).
+    Complementary,
+    /// The Kalman filters.
+    Kalman,
+}
+
+/// The noise profile on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimNoise {
+    /// Ideal sensors (encoders still quantized).
+    Off,
+    /// The thesis's gyro noise and vibrations (Fig. 5.6, 5.9).
+    Thesis,
+}
+
+/// `bbr sim` arguments.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The scenario (default: an inverse step, then a move to (3, 1)).
+    #[arg(long, value_enum, default_value = "demo")]
+    scenario: ScenarioKind,
+    /// The controller.
+    #[arg(long, value_enum, default_value = "lqr")]
+    controller: SimController,
+    /// The estimator (default: truth without noise, complementary with).
+    #[arg(long, value_enum)]
+    estimator: Option<SimEstimator>,
+    /// The sensors' noise.
+    #[arg(long, value_enum, default_value = "off")]
+    noise: SimNoise,
+    /// Simulated duration [s] (default per scenario).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The move's set point X,Y [m].
+    #[arg(long, allow_hyphen_values = true)]
+    to: Option<String>,
+    /// The heading the move turns to on its way [deg] (default 0).
+    #[arg(long, allow_hyphen_values = true)]
+    yaw_deg: Option<f64>,
+    /// The roll disturbance's amplitude [deg] (default 5).
+    #[arg(long)]
+    amplitude_deg: Option<f64>,
+    /// The noise seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The FIR torque filter of Sec. 5.1.2.
+    #[arg(long)]
+    torque_filter: bool,
+    /// Use only the newest gyro sample of each tick instead of the average.
+    #[arg(long)]
+    no_gyro_average: bool,
+    /// LQR gains from `bbr gains --out` (default: designed from the config).
+    #[arg(long)]
+    gains: Option<PathBuf>,
+    /// Without the LQR's reference-acceleration feedforward (the thesis's LQR).
+    #[arg(long)]
+    no_feedforward: bool,
+    /// Flip the LQR's sign (a broken controller, for testing the checks).
+    #[arg(long, hide = true)]
+    flip_sign: bool,
+    /// Write an MCAP log (opens in Foxglove).
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Write pictures (PNG and SVG) into this directory.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write the summary as JSON to this file, or - for standard output.
+    #[arg(long)]
+    summary_json: Option<String>,
+}
+
+fn parse_to(text: &str) -> Result<[f64; 2]> {
+    let v = super::model::parse_list("--to", text, 2)?;
+    Ok([v[0], v[1]])
+}
+
+fn load_gains(path: &PathBuf, hash: &str) -> Result<SMatrix<f64, 3, 10>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the gains file {}", path.display()))?;
+    let file: GainsFile =
+        toml::from_str(&text).with_context(|| format!("{}: not a gains file", path.display()))?;
+    if file.design.params_hash != hash {
+        bail!(
+            "{}: the gains were designed for other parameters (params_hash {} here, {} in the file); run `bbr gains` again",
+            path.display(),
+            hash,
+            file.design.params_hash
+        );
+    }
+    let k = &file.gains.k_discrete;
+    if k.len() != 3 || k.iter().any(|r| r.len() != 10) {
+        bail!("{}: gains.k_discrete must be 3 rows of 10", path.display());
+    }
+    Ok(SMatrix::<f64, 3, 10>::from_fn(|i, j| k[i][j]))
+}
+
+fn print_summary(s: &Summary) {
+    let opt =
+        |v: Option<f64>, unit: &str| v.map_or("never".to_string(), |v| format!("{v:.2} {unit}"));
+    println!(
+        "bbr sim: {} with {} ({} estimator, noise {}, {} kinematics), {:.1} s simulated at {:.0}x real time",
+        s.scenario, s.controller, s.estimator, s.noise, s.kinematics, s.duration_s, s.sim_speed
+    );
+    println!(
+        "  fell:                 {}",
+        if s.fell {
+            format!("yes, at {:.2} s", s.fell_at_s.unwrap_or(0.0))
+        } else {
+            "no".into()
+        }
+    );
+    println!("  settling time:        {}", opt(s.settling_time_s, "s"));
+    if s.position_settling_time_s.is_some() || s.scenario == "move" || s.scenario == "demo" {
+        println!(
+            "  position settles:     {} after the move starts (2.5%)",
+            opt(s.position_settling_time_s, "s")
+        );
+    }
+    println!(
+        "  peak tilt:            {:.2} deg (RMS {:.3} deg)",
+        s.peak_tilt_deg, s.rms_tilt_deg
+    );
+    println!(
+        "  peak wheel torques:   {:.2} / {:.2} / {:.2} N m; saturated {:.1}% of the ticks",
+        s.peak_torque_nm[0],
+        s.peak_torque_nm[1],
+        s.peak_torque_nm[2],
+        s.saturated_fraction * 100.0
+    );
+    println!(
+        "  final position:       ({:.3}, {:.3}) m",
+        s.final_position_m[0], s.final_position_m[1]
+    );
+    if let Some(e) = s.position_error_m {
+        println!("  position error:       {:.4} m", e);
+    }
+    println!(
+        "  tilt estimation RMS:  {:.3} deg",
+        s.rms_tilt_estimation_error_deg
+    );
+}
+
+/// Runs `bbr sim`.
+pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
+    let loaded = args.model.load()?;
+    let profile = match args.noise {
+        SimNoise::Off => SensorProfile::off(),
+        SimNoise::Thesis => SensorProfile::thesis(),
+    };
+    let estimator = match args.estimator {
+        Some(SimEstimator::Truth) => EstimatorKind::Truth,
+        Some(SimEstimator::Complementary) => EstimatorKind::Complementary,
+        Some(SimEstimator::Kalman) => EstimatorKind::Kalman,
+        None if args.noise == SimNoise::Off => EstimatorKind::Truth,
+        None => EstimatorKind::Complementary,
+    };
+    let controller = match args.controller {
+        SimController::Lqr => ControllerKind::Lqr,
+        SimController::Siso => ControllerKind::Siso,
+        SimController::None => ControllerKind::None,
+    };
+    let lqr_gains = match &args.gains {
+        Some(path) => Some(load_gains(path, &params_hash(loaded.model.params()))?),
+        None => None,
+    };
+    let setup = SimSetup {
+        params: *loaded.model.params(),
+        kinematics: loaded.model.kinematics(),
+        lqr: loaded.config.lqr.clone(),
+        choices: LoopChoices {
+            controller,
+            estimator,
+            torque_filter: args.torque_filter,
+            average_gyro: !args.no_gyro_average,
+            lqr_gains,
+            flip_lqr_sign: args.flip_sign,
+            lqr_feedforward: !args.no_feedforward,
+        },
+        profile,
+        noise_name: match args.noise {
+            SimNoise::Off => "off".into(),
+            SimNoise::Thesis => "thesis".into(),
+        },
+        seed: args.seed,
+    };
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration must be a positive number of seconds, got {d}");
+        }
+    }
+    let limits = loaded.config.reference.limits()?;
+    let mut scenario = Scenario::new(
+        args.scenario,
+        args.duration,
+        args.to.as_deref().map(parse_to).transpose()?,
+        args.amplitude_deg,
+        &limits,
+    )?;
+    if let Some(y) = args.yaw_deg {
+        scenario.yaw_target_rad = y.to_radians();
+    }
+    let mut logger = match &args.log {
+        Some(path) => Some(McapLogger::create(path)?),
+        None => None,
+    };
+    let mut records: Vec<TickRecord> = Vec::new();
+    let keep = args.plot.is_some();
+    let mut log_error = None;
+    let summary = run_sim(&setup, &scenario, |r| {
+        if let Some(l) = logger.as_mut() {
+            if let Err(e) = l.log(r) {
+                log_error.get_or_insert(e);
+            }
+        }
+        if keep {
+            records.push(*r);
+        }
+    })?;
+    if let Some(e) = log_error {
+        return Err(e.into());
+    }
+    if let Some(l) = logger {
+        l.finish()?;
+    }
+    if let Some(dir) = &args.plot {
+        let title = format!(
+            "{} with {} ({} kinematics)",
+            summary.scenario, summary.controller, summary.kinematics
+        );
+        write_plots(&records, scenario.setpoint_m(), dir, &title)?;
+    }
+    match args.summary_json.as_deref() {
+        Some("-") => println!("{}", serde_json::to_string_pretty(&summary)?),
+        Some(path) => {
+            std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n")
+                .with_context(|| format!("cannot write {path}"))?;
+            print_summary(&summary);
+        }
+        None => print_summary(&summary),
+    }
+    Ok(std::process::ExitCode::SUCCESS)
+}

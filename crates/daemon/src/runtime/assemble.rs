@@ -1,0 +1,167 @@
+//! Builds the control loop from the configuration and the run's choices:
+//! the same assembly for `bbr sim` and the daemon.
+
+use super::control_loop::{ControlLoop, ControllerKind, Law};
+use super::estimator::{Estimator, EstimatorKind, EstimatorSetup};
+use crate::design::lqr::{LqrConfig, design as design_lqr};
+use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
+use bbr_core::estimate::BallAxisModel;
+use bbr_core::filter::fir_design::thesis_torque_fir;
+use bbr_core::siso::design::{SisoSpec, design_siso};
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_plant::torque::decoupling_matrix;
+use bbr_plant::{BallBot, LinearModel};
+use nalgebra::SMatrix;
+
+/// The motors' limit \[N m\].
+pub const MAX_TORQUE_NM: f64 = 3.75;
+
+/// The run's choices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopChoices {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// The estimator.
+    pub estimator: EstimatorKind,
+    /// The FIR torque filter of Sec. 5.1.2 on or off.
+    pub torque_filter: bool,
+    /// Average the tick's oversampled gyro samples (Sec. 5.1.2).
+    pub average_gyro: bool,
+    /// Discrete LQR gains to use (from a gains file); designed from the
+    /// config when `None`.
+    pub lqr_gains: Option<SMatrix<f64, 3, 10>>,
+    /// Flip the LQR's sign (to show that the checks tell a broken controller).
+    pub flip_lqr_sign: bool,
+    /// Feed the reference acceleration forward in the LQR (beyond the thesis).
+    pub lqr_feedforward: bool,
+}
+
+impl Default for LoopChoices {
+    fn default() -> Self {
+        Self {
+            controller: ControllerKind::Lqr,
+            estimator: EstimatorKind::Complementary,
+            torque_filter: false,
+            average_gyro: true,
+            lqr_gains: None,
+            flip_lqr_sign: false,
+            lqr_feedforward: true,
+        }
+    }
+}
+
+/// The thesis's SISO design (Sec. 4.4) for these plants, with the
+/// feedforward gain set to the inverse of the low-frequency gain of
+/// ψ → x_S (the thesis tuned 0.25 by hand for its plant, whose gain is
+/// 1/4.029 = 0.248; on the physical plant the same rule gives 0.146).
+pub fn siso_spec_for(plants: &bbr_core::siso::design::SisoPlants) -> SisoSpec {
+    let mut spec = SisoSpec::thesis();
+    let num = plants.angle_to_position.num().coeffs();
+    let k_lf = num[num.len() - 1];
+    if k_lf.is_finite() && k_lf.abs() > 1e-9 {
+        spec.feedforward.gain = 1.0 / k_lf;
+    }
+    spec
+}
+
+/// The LQR's reference feedforward for `model`'s linearization: in each
+/// plane ψ̈ = a ψ + b τ and p̈ = c ψ + d τ, so a steady lean ψ* needs
+/// τ* = −(a/b) ψ* and accelerates the ball at (c − d a/b) ψ*.
+pub fn lqr_feedforward(model: &BallBot) -> anyhow::Result<bbr_core::control::LqrFeedforward> {
+    let p = model.params();
+    let lin = LinearModel::upright(model)?;
+    let bm = lin.b * decoupling_matrix(p.alpha_rad, p.beta_rad);
+    // x plane: ψy (3), ẍ (5), ψ̈y (8), τy (1); y plane: ψx (2), ÿ (6), ψ̈x (7), τx (0).
+    let plane = |psi: usize, acc: usize, ang: usize, tau: usize| {
+        let (a, b) = (lin.a[(ang, psi)], bm[(ang, tau)]);
+        let (c, d) = (lin.a[(acc, psi)], bm[(acc, tau)]);
+        let torque_per_tilt = -a / b;
+        let accel_per_tilt = c + d * torque_per_tilt;
+        (1.0 / accel_per_tilt, torque_per_tilt)
+    };
+    let (tx, qx) = plane(3, 5, 8, 1);
+    let (ty, qy) = plane(2, 6, 7, 0);
+    if !(tx.is_finite() && ty.is_finite() && qx.is_finite() && qy.is_finite()) {
+        anyhow::bail!("the linear model gives no finite feedforward");
+    }
+    Ok(bbr_core::control::LqrFeedforward {
+        tilt_per_accel_rad_s2_m: [tx, ty],
+        torque_per_tilt_nm_rad: [qx, qy],
+    })
+}
+
+/// Builds the loop for `model` (the controller is designed on it).
+pub fn build_loop(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+) -> anyhow::Result<ControlLoop> {
+    let p = model.params();
+    let dt_s = 1.0 / lqr.loop_rate_hz;
+    let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let law = match choices.controller {
+        ControllerKind::None => Law::None,
+        ControllerKind::Lqr => {
+            let k = match choices.lqr_gains {
+                Some(k) => k,
+                None => design_lqr(model, lqr)?.k_discrete,
+            };
+            let k = if choices.flip_lqr_sign { -k } else { k };
+            let law = LqrLaw::from_wheel_gain(&k, &m)
+                .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
+            Law::Lqr(if choices.lqr_feedforward {
+                law.with_feedforward(lqr_feedforward(model)?)
+            } else {
+                law
+            })
+        }
+        ControllerKind::Siso => {
+            let plants = crate::design::check::siso_plants(model)?;
+            let design = design_siso(&plants, &siso_spec_for(&plants))?;
+            Law::Siso(Box::new(SisoLaw::new(&design, dt_s)?))
+        }
+    };
+    let lin = LinearModel::upright(model)?;
+    let bm = lin.b * m;
+    let vib_var: f64 = profile
+        .imu
+        .gyro_vibration
+        .iter()
+        .map(|v| v.std_rad_s * v.std_rad_s)
+        .sum();
+    let raw_rate = if profile.imu.oversampling {
+        profile.imu.raw_rate_hz
+    } else {
+        profile.imu.rate_hz
+    };
+    let gyro_density =
+        (profile.imu.gyro_white_rad_s_sqrt_hz.powi(2) + vib_var / (0.5 * raw_rate)).sqrt();
+    let setup = EstimatorSetup {
+        dt_s,
+        r_s_m: p.r_s,
+        r_w_m: p.r_w,
+        decoupling: m,
+        x_axis: BallAxisModel {
+            accel_per_tilt_m_s2_rad: lin.a[(5, 3)],
+            accel_per_torque_m_s2_nm: bm[(5, 1)],
+        },
+        y_axis: BallAxisModel {
+            accel_per_tilt_m_s2_rad: lin.a[(6, 2)],
+            accel_per_torque_m_s2_nm: bm[(6, 0)],
+        },
+        g_m_s2: p.g,
+        gyro_noise_density_rad_s_sqrt_hz: gyro_density.max(1e-5),
+        accel_noise_m_s2: profile.imu.accel_white_std_m_s2,
+        average_gyro: choices.average_gyro,
+    };
+    let estimator = Estimator::new(choices.estimator, &setup)?;
+    let fir = if choices.torque_filter {
+        Some(thesis_torque_fir()?)
+    } else {
+        None
+    };
+    let allocation = Allocation::new(m, MAX_TORQUE_NM, AllocationMethod::Clip)
+        .ok_or_else(|| anyhow::anyhow!("invalid torque limit"))?;
+    Ok(ControlLoop::new(estimator, law, fir, allocation))
+}
