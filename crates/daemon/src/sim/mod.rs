@@ -7,4 +7,5 @@ pub mod record;
 pub mod robot;
 pub mod run;
 pub mod scenario;
+pub mod spectrum;
 pub mod summary;

@@ -1,0 +1,122 @@
+//! The estimators and the signal chain in closed loop against the simulated
+//! robot (issue: state estimation, must-show 2, 3 and 5).
+
+use bbr_core::estimate::{Odometry, OdometryGeometry};
+use bbr_daemon::config::Config;
+use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::estimator::EstimatorKind;
+use bbr_daemon::sim::run::{SimSetup, run};
+use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
+use bbr_daemon::sim::spectrum::{band_power_above, power_spectrum};
+use bbr_plant::Kinematics;
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_plant::torque::decoupling_matrix;
+use nalgebra::Vector3;
+
+fn setup(choices: LoopChoices, profile: SensorProfile) -> SimSetup {
+    let config = Config::load_or_embedded(None).unwrap();
+    SimSetup {
+        params: config.robot_params().unwrap().model,
+        kinematics: Kinematics::Physical,
+        lqr: config.lqr.clone(),
+        choices,
+        profile,
+        noise_name: "thesis".into(),
+        seed: 1,
+    }
+}
+
+fn scenario(kind: ScenarioKind, duration_s: f64, to: Option<[f64; 2]>) -> Scenario {
+    let config = Config::load_or_embedded(None).unwrap();
+    Scenario::new(kind, Some(duration_s), to, None, &config.reference.limits().unwrap()).unwrap()
+}
+
+/// 2. Station keeping with the LQR (ρ = 0.25) for 30 s with the `thesis`
+/// noise: the Kalman filters' RMS pitch/roll error is at least 30% below
+/// the complementary filter's.
+#[test]
+fn kalman_beats_the_complementary_filter_by_30_percent() {
+    let sc = scenario(ScenarioKind::Station, 30.0, None);
+    let rms = |estimator| {
+        let choices = LoopChoices { estimator, ..LoopChoices::default() };
+        let s = run(&setup(choices, SensorProfile::thesis()), &sc, |_| {}).unwrap();
+        assert!(!s.fell);
+        s.rms_tilt_estimation_error_deg
+    };
+    let cf = rms(EstimatorKind::Complementary);
+    let kf = rms(EstimatorKind::Kalman);
+    println!("RMS tilt estimation error: complementary {cf:.4} deg, Kalman {kf:.4} deg");
+    assert!(kf < 0.7 * cf, "complementary {cf}, Kalman {kf}");
+    // Pinned figures (README).
+    assert!((cf - 0.266).abs() < 0.01, "{cf}");
+    assert!((kf - 0.109).abs() < 0.01, "{kf}");
+}
+
+/// 3. The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
+/// 3 m move of the simulated robot within 1 cm, with quantized encoders and
+/// no slip, also while the heading turns by 90°. It is fed the true attitude,
+/// so this checks the odometry, not the attitude filters.
+#[test]
+fn odometry_reconstructs_a_3_m_move_within_1_cm() {
+    let config = Config::load_or_embedded(None).unwrap();
+    let p = config.robot_params().unwrap().model;
+    for yaw_deg in [0.0f64, 90.0] {
+        let mut sc = scenario(ScenarioKind::Move, 8.0, Some([3.0, 0.0]));
+        sc.yaw_target_rad = yaw_deg.to_radians();
+        let choices = LoopChoices { estimator: EstimatorKind::Truth, ..LoopChoices::default() };
+        let mut odo = Odometry::new(
+            OdometryGeometry::new(p.r_s, p.r_w, decoupling_matrix(p.alpha_rad, p.beta_rad)).unwrap(),
+            0.005,
+        )
+        .unwrap();
+        let rad_per_count = 2.0 * std::f64::consts::PI / SensorProfile::off().encoder.counts_per_wheel_rev;
+        let mut worst = 0.0f64;
+        let mut last_truth = [0.0; 2];
+        run(&setup(choices, SensorProfile::off()), &sc, |r| {
+            let angles = Vector3::new(
+                r.encoder_counts[0] as f64 * rad_per_count,
+                r.encoder_counts[1] as f64 * rad_per_count,
+                r.encoder_counts[2] as f64 * rad_per_count,
+            );
+            let psi = Vector3::new(r.truth[2], r.truth[3], r.truth[4]);
+            let e = odo.step(&angles, &psi);
+            worst = worst.max((e.position_m[0] - r.truth[0]).hypot(e.position_m[1] - r.truth[1]));
+            last_truth = [r.truth[0], r.truth[1]];
+        })
+        .unwrap();
+        println!("odometry, turn {yaw_deg} deg: worst error {:.5} m over the move to ({:.3}, {:.3})", worst, last_truth[0], last_truth[1]);
+        assert!(last_truth[0] > 2.9, "the robot moved 3 m");
+        assert!(worst < 0.01, "turn {yaw_deg}: {worst}");
+    }
+}
+
+fn torque_power_above_20_hz(choices: LoopChoices) -> (f64, bool, Vec<(f64, f64)>) {
+    let sc = scenario(ScenarioKind::Station, 10.0, None);
+    let mut tau = Vec::new();
+    let s = run(&setup(choices, SensorProfile::thesis()), &sc, |r| tau.push(r.tau_command_nm[0])).unwrap();
+    // Skip the first second (the filters settling).
+    let spectrum = power_spectrum(&tau[200..], 200.0);
+    (band_power_above(&spectrum, 20.0), s.fell, spectrum)
+}
+
+/// 5. The chapter 5 story: with the thesis's gyro noise and the full-rate
+/// gains the wheel torques are noisy above 20 Hz; averaging the oversampled
+/// gyro and the FIR cut that power by at least 10 dB, and the robot balances.
+#[test]
+fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
+    let raw = LoopChoices { average_gyro: false, torque_filter: false, ..LoopChoices::default() };
+    let filtered = LoopChoices { average_gyro: true, torque_filter: true, ..LoopChoices::default() };
+    let averaged = LoopChoices { average_gyro: true, torque_filter: false, ..LoopChoices::default() };
+    let (p_raw, fell_raw, _) = torque_power_above_20_hz(raw);
+    let (p_avg, _, _) = torque_power_above_20_hz(averaged);
+    let (p_fil, fell_fil, _) = torque_power_above_20_hz(filtered);
+    let db = |p: f64| 10.0 * (p / p_raw).log10();
+    println!(
+        "torque power above 20 Hz: raw {p_raw:.3e} N^2m^2, averaged {p_avg:.3e} ({:.1} dB), averaged + FIR {p_fil:.3e} ({:.1} dB); raw fell: {fell_raw}",
+        db(p_avg),
+        db(p_fil)
+    );
+    assert!(db(p_fil) <= -10.0, "{} dB", db(p_fil));
+    assert!(p_avg < p_raw, "averaging alone helps");
+    assert!(!fell_fil, "the robot balances with averaging and the FIR");
+}
