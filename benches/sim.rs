@@ -16,23 +16,37 @@ fn bench(c: &mut Criterion) {
     let config = Config::load_or_embedded(None).expect("embedded config");
     let params = config.robot_params().expect("valid").model;
     let limits = config.reference.limits().expect("valid");
-    let scenario = Scenario::new(ScenarioKind::Station, Some(10.0), None, None, &limits).expect("scenario");
+    let scenario =
+        Scenario::new(ScenarioKind::Station, Some(10.0), None, None, &limits).expect("scenario");
     let mut group = c.benchmark_group("sim 10 s");
     group.sample_size(20);
     for (name, estimator, profile) in [
-        ("station, thesis noise, complementary", EstimatorKind::Complementary, SensorProfile::thesis()),
-        ("station, no noise, truth", EstimatorKind::Truth, SensorProfile::off()),
+        (
+            "station, thesis noise, complementary",
+            EstimatorKind::Complementary,
+            SensorProfile::thesis(),
+        ),
+        (
+            "station, no noise, truth",
+            EstimatorKind::Truth,
+            SensorProfile::off(),
+        ),
     ] {
         let setup = SimSetup {
             params,
             kinematics: Kinematics::Physical,
             lqr: config.lqr.clone(),
-            choices: LoopChoices { estimator, ..LoopChoices::default() },
+            choices: LoopChoices {
+                estimator,
+                ..LoopChoices::default()
+            },
             profile,
             noise_name: "bench".into(),
             seed: 1,
         };
-        group.bench_function(name, |b| b.iter(|| run(&setup, &scenario, |_| {}).expect("runs")));
+        group.bench_function(name, |b| {
+            b.iter(|| run(&setup, &scenario, |_| {}).expect("runs"))
+        });
     }
     group.finish();
 }

@@ -14,7 +14,13 @@ use bbr_plant::sensors::profile::SensorProfile;
 fn main() -> anyhow::Result<()> {
     let config = Config::load_or_embedded(None)?;
     let params = config.robot_params()?.model;
-    let scenario = Scenario::new(ScenarioKind::Station, Some(10.0), None, None, &config.reference.limits()?)?;
+    let scenario = Scenario::new(
+        ScenarioKind::Station,
+        Some(10.0),
+        None,
+        None,
+        &config.reference.limits()?,
+    )?;
     let mut spectra = Vec::new();
     let cases = [
         ("newest gyro sample, no filter", false, false),
@@ -26,7 +32,11 @@ fn main() -> anyhow::Result<()> {
             params,
             kinematics: Kinematics::Physical,
             lqr: config.lqr.clone(),
-            choices: LoopChoices { average_gyro, torque_filter, ..LoopChoices::default() },
+            choices: LoopChoices {
+                average_gyro,
+                torque_filter,
+                ..LoopChoices::default()
+            },
             profile: SensorProfile::thesis(),
             noise_name: "thesis".into(),
             seed: 1,
@@ -41,9 +51,15 @@ fn main() -> anyhow::Result<()> {
         );
         spectra.push((name, spectrum));
     }
-    let series: Vec<(&str, &[(f64, f64)])> = spectra.iter().map(|(n, s)| (*n, s.as_slice())).collect();
-    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/chapter5-torque-spectra.svg");
-    write_spectra_svg(&series, "Wheel 1 torque in station keeping, thesis gyro noise (LQR, rho = 0.25)", &out)?;
+    let series: Vec<(&str, &[(f64, f64)])> =
+        spectra.iter().map(|(n, s)| (*n, s.as_slice())).collect();
+    let out =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/chapter5-torque-spectra.svg");
+    write_spectra_svg(
+        &series,
+        "Wheel 1 torque in station keeping, thesis gyro noise (LQR, rho = 0.25)",
+        &out,
+    )?;
     println!("wrote {}", out.display());
     Ok(())
 }

@@ -28,7 +28,14 @@ fn setup(choices: LoopChoices, profile: SensorProfile) -> SimSetup {
 
 fn scenario(kind: ScenarioKind, duration_s: f64, to: Option<[f64; 2]>) -> Scenario {
     let config = Config::load_or_embedded(None).unwrap();
-    Scenario::new(kind, Some(duration_s), to, None, &config.reference.limits().unwrap()).unwrap()
+    Scenario::new(
+        kind,
+        Some(duration_s),
+        to,
+        None,
+        &config.reference.limits().unwrap(),
+    )
+    .unwrap()
 }
 
 /// 2. Station keeping with the LQR (ρ = 0.25) for 30 s with the `thesis`
@@ -38,7 +45,10 @@ fn scenario(kind: ScenarioKind, duration_s: f64, to: Option<[f64; 2]>) -> Scenar
 fn kalman_beats_the_complementary_filter_by_30_percent() {
     let sc = scenario(ScenarioKind::Station, 30.0, None);
     let rms = |estimator| {
-        let choices = LoopChoices { estimator, ..LoopChoices::default() };
+        let choices = LoopChoices {
+            estimator,
+            ..LoopChoices::default()
+        };
         let s = run(&setup(choices, SensorProfile::thesis()), &sc, |_| {}).unwrap();
         assert!(!s.fell);
         s.rms_tilt_estimation_error_deg
@@ -63,13 +73,18 @@ fn odometry_reconstructs_a_3_m_move_within_1_cm() {
     for yaw_deg in [0.0f64, 90.0] {
         let mut sc = scenario(ScenarioKind::Move, 8.0, Some([3.0, 0.0]));
         sc.yaw_target_rad = yaw_deg.to_radians();
-        let choices = LoopChoices { estimator: EstimatorKind::Truth, ..LoopChoices::default() };
+        let choices = LoopChoices {
+            estimator: EstimatorKind::Truth,
+            ..LoopChoices::default()
+        };
         let mut odo = Odometry::new(
-            OdometryGeometry::new(p.r_s, p.r_w, decoupling_matrix(p.alpha_rad, p.beta_rad)).unwrap(),
+            OdometryGeometry::new(p.r_s, p.r_w, decoupling_matrix(p.alpha_rad, p.beta_rad))
+                .unwrap(),
             0.005,
         )
         .unwrap();
-        let rad_per_count = 2.0 * std::f64::consts::PI / SensorProfile::off().encoder.counts_per_wheel_rev;
+        let rad_per_count =
+            2.0 * std::f64::consts::PI / SensorProfile::off().encoder.counts_per_wheel_rev;
         let mut worst = 0.0f64;
         let mut last_truth = [0.0; 2];
         run(&setup(choices, SensorProfile::off()), &sc, |r| {
@@ -84,7 +99,10 @@ fn odometry_reconstructs_a_3_m_move_within_1_cm() {
             last_truth = [r.truth[0], r.truth[1]];
         })
         .unwrap();
-        println!("odometry, turn {yaw_deg} deg: worst error {:.5} m over the move to ({:.3}, {:.3})", worst, last_truth[0], last_truth[1]);
+        println!(
+            "odometry, turn {yaw_deg} deg: worst error {:.5} m over the move to ({:.3}, {:.3})",
+            worst, last_truth[0], last_truth[1]
+        );
         assert!(last_truth[0] > 2.9, "the robot moved 3 m");
         assert!(worst < 0.01, "turn {yaw_deg}: {worst}");
     }
@@ -93,7 +111,10 @@ fn odometry_reconstructs_a_3_m_move_within_1_cm() {
 fn torque_power_above_20_hz(choices: LoopChoices) -> (f64, bool, Vec<(f64, f64)>) {
     let sc = scenario(ScenarioKind::Station, 10.0, None);
     let mut tau = Vec::new();
-    let s = run(&setup(choices, SensorProfile::thesis()), &sc, |r| tau.push(r.tau_command_nm[0])).unwrap();
+    let s = run(&setup(choices, SensorProfile::thesis()), &sc, |r| {
+        tau.push(r.tau_command_nm[0])
+    })
+    .unwrap();
     // Skip the first second (the filters settling).
     let spectrum = power_spectrum(&tau[200..], 200.0);
     (band_power_above(&spectrum, 20.0), s.fell, spectrum)
@@ -104,9 +125,21 @@ fn torque_power_above_20_hz(choices: LoopChoices) -> (f64, bool, Vec<(f64, f64)>
 /// gyro and the FIR cut that power by at least 10 dB, and the robot balances.
 #[test]
 fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
-    let raw = LoopChoices { average_gyro: false, torque_filter: false, ..LoopChoices::default() };
-    let filtered = LoopChoices { average_gyro: true, torque_filter: true, ..LoopChoices::default() };
-    let averaged = LoopChoices { average_gyro: true, torque_filter: false, ..LoopChoices::default() };
+    let raw = LoopChoices {
+        average_gyro: false,
+        torque_filter: false,
+        ..LoopChoices::default()
+    };
+    let filtered = LoopChoices {
+        average_gyro: true,
+        torque_filter: true,
+        ..LoopChoices::default()
+    };
+    let averaged = LoopChoices {
+        average_gyro: true,
+        torque_filter: false,
+        ..LoopChoices::default()
+    };
     let (p_raw, fell_raw, _) = torque_power_above_20_hz(raw);
     let (p_avg, _, _) = torque_power_above_20_hz(averaged);
     let (p_fil, fell_fil, _) = torque_power_above_20_hz(filtered);

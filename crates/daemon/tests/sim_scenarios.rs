@@ -31,7 +31,14 @@ fn setup(controller: ControllerKind, kinematics: Kinematics) -> SimSetup {
 
 fn scenario(kind: ScenarioKind, amplitude_deg: Option<f64>) -> Scenario {
     let config = Config::load_or_embedded(None).unwrap();
-    Scenario::new(kind, None, None, amplitude_deg, &config.reference.limits().unwrap()).unwrap()
+    Scenario::new(
+        kind,
+        None,
+        None,
+        amplitude_deg,
+        &config.reference.limits().unwrap(),
+    )
+    .unwrap()
 }
 
 fn sim(s: &SimSetup, sc: &Scenario) -> Summary {
@@ -63,7 +70,10 @@ fn inverse_step() {
         let t = lqr.settling_time_s.unwrap();
         assert!((2.0..=4.0).contains(&t), "LQR {kin:?}: {t}");
         assert!((t - lqr_expected).abs() < 0.05, "LQR {kin:?}: {t}");
-        assert!(lqr.saturated_fraction > 0.0, "the 10 deg step saturates the motors");
+        assert!(
+            lqr.saturated_fraction > 0.0,
+            "the 10 deg step saturates the motors"
+        );
         assert!(!lqr.fell && lqr.peak_tilt_deg <= 10.0 + 1e-9);
         // SISO settles faster than the thesis's "about 2 s": its figure is of
         // the unsaturated cascade with a pitch-reference step (the linear
@@ -88,11 +98,19 @@ fn move_to_3_1() {
         let s = sim(&setup(controller, Kinematics::Physical), &sc);
         let t = s.settling_time_s.unwrap();
         assert!(t <= 6.5, "{controller:?}: {t}");
-        assert!(s.peak_tilt_deg < 10.0, "{controller:?}: {}", s.peak_tilt_deg);
+        assert!(
+            s.peak_tilt_deg < 10.0,
+            "{controller:?}: {}",
+            s.peak_tilt_deg
+        );
         assert!(s.position_error_m.unwrap() < 0.025 * 10f64.sqrt());
     }
     let lqr = sim(&setup(ControllerKind::Lqr, Kinematics::Thesis), &sc);
-    assert!((lqr.settling_time_s.unwrap() - 7.0).abs() < 0.2, "{:?}", lqr.settling_time_s);
+    assert!(
+        (lqr.settling_time_s.unwrap() - 7.0).abs() < 0.2,
+        "{:?}",
+        lqr.settling_time_s
+    );
     assert!(lqr.peak_tilt_deg > 10.0);
     let siso = sim(&setup(ControllerKind::Siso, Kinematics::Thesis), &sc);
     assert!(siso.settling_time_s.unwrap() <= 6.5 && siso.peak_tilt_deg < 10.0);
@@ -105,15 +123,30 @@ fn move_to_3_1() {
 #[test]
 fn roll_disturbance() {
     for kin in [Kinematics::Thesis, Kinematics::Physical] {
-        let lqr5 = sim(&setup(ControllerKind::Lqr, kin), &scenario(ScenarioKind::Disturbance, Some(5.0)));
-        let lqr15 = sim(&setup(ControllerKind::Lqr, kin), &scenario(ScenarioKind::Disturbance, Some(15.0)));
+        let lqr5 = sim(
+            &setup(ControllerKind::Lqr, kin),
+            &scenario(ScenarioKind::Disturbance, Some(5.0)),
+        );
+        let lqr15 = sim(
+            &setup(ControllerKind::Lqr, kin),
+            &scenario(ScenarioKind::Disturbance, Some(15.0)),
+        );
         let peak = |s: &Summary| s.peak_torque_nm.iter().copied().fold(0.0, f64::max);
         assert!(peak(&lqr5) < 1.74, "{}", peak(&lqr5));
         assert!(peak(&lqr15) < 3.75, "{}", peak(&lqr15));
         assert_eq!(lqr15.saturated_fraction, 0.0);
-        let siso5 = sim(&setup(ControllerKind::Siso, kin), &scenario(ScenarioKind::Disturbance, Some(5.0)));
-        let siso15 = sim(&setup(ControllerKind::Siso, kin), &scenario(ScenarioKind::Disturbance, Some(15.0)));
-        assert!(peak(&siso5) > peak(&lqr5), "SISO needs more torque than the LQR");
+        let siso5 = sim(
+            &setup(ControllerKind::Siso, kin),
+            &scenario(ScenarioKind::Disturbance, Some(5.0)),
+        );
+        let siso15 = sim(
+            &setup(ControllerKind::Siso, kin),
+            &scenario(ScenarioKind::Disturbance, Some(15.0)),
+        );
+        assert!(
+            peak(&siso5) > peak(&lqr5),
+            "SISO needs more torque than the LQR"
+        );
         assert!((1.74..3.75).contains(&peak(&siso5)), "{}", peak(&siso5));
         assert!(siso15.saturated_fraction > 0.0 && siso15.saturated_fraction < 0.05);
         // A 15° offset on the measured roll makes the controller lean the
@@ -124,7 +157,10 @@ fn roll_disturbance() {
         }
         for s in [&lqr15, &siso15] {
             assert!(s.peak_tilt_deg < 35.0, "{}", s.peak_tilt_deg);
-            assert!((s.duration_s - 5.0).abs() < 1e-9, "the run was stopped: the robot diverged");
+            assert!(
+                (s.duration_s - 5.0).abs() < 1e-9,
+                "the run was stopped: the robot diverged"
+            );
         }
     }
 }
@@ -145,13 +181,30 @@ fn bbr_sim(dir: &std::path::Path, name: &str) -> (Vec<u8>, serde_json::Value) {
     let log = dir.join(format!("{name}.mcap"));
     let json = dir.join(format!("{name}.json"));
     let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
-        .args(["sim", "--scenario", "move", "--noise", "thesis", "--estimator", "kalman", "--duration", "3", "--seed", "7", "--log"])
+        .args([
+            "sim",
+            "--scenario",
+            "move",
+            "--noise",
+            "thesis",
+            "--estimator",
+            "kalman",
+            "--duration",
+            "3",
+            "--seed",
+            "7",
+            "--log",
+        ])
         .arg(&log)
         .arg("--summary-json")
         .arg(&json)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     // The one figure that depends on the machine.
     v.as_object_mut().unwrap().remove("sim_speed");
@@ -169,9 +222,18 @@ fn deterministic_log_and_summary() {
     assert_eq!(a, b, "MCAP differs");
     assert_eq!(sa, sb, "summary differs");
     for key in [
-        "scenario", "controller", "duration_s", "settling_time_s", "peak_tilt_deg", "peak_torque_nm",
-        "saturated_fraction", "final_position_m", "position_error_m", "rms_tilt_deg",
-        "rms_tilt_estimation_error_deg", "fell",
+        "scenario",
+        "controller",
+        "duration_s",
+        "settling_time_s",
+        "peak_tilt_deg",
+        "peak_torque_nm",
+        "saturated_fraction",
+        "final_position_m",
+        "position_error_m",
+        "rms_tilt_deg",
+        "rms_tilt_estimation_error_deg",
+        "fell",
     ] {
         assert!(sa.get(key).is_some(), "summary lacks {key}");
     }
@@ -179,7 +241,10 @@ fn deterministic_log_and_summary() {
     let summary = mcap::Summary::read(&a).unwrap().unwrap();
     let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     topics.sort();
-    assert_eq!(topics, ["/estimate", "/reference", "/sensors", "/torques", "/truth"]);
+    assert_eq!(
+        topics,
+        ["/estimate", "/reference", "/sensors", "/torques", "/truth"]
+    );
     let mut last: std::collections::HashMap<String, u64> = Default::default();
     let mut counts: std::collections::HashMap<String, u64> = Default::default();
     for m in mcap::MessageStream::new(&a).unwrap() {
@@ -201,7 +266,10 @@ fn deterministic_log_and_summary() {
 
 #[test]
 fn default_run_is_the_demo_and_quick() {
-    let out = Command::new(env!("CARGO_BIN_EXE_bbr")).arg("sim").output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .arg("sim")
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("bbr sim: demo with lqr"), "{text}");

@@ -5,7 +5,6 @@
 
 use nalgebra::{SMatrix, SVector};
 
-
 /// Solves `m x = rhs` for symmetric positive definite `m`; `None` if `m` is
 /// not positive definite (or not finite).
 #[inline]
