@@ -38,7 +38,7 @@ fn scenario(kind: ScenarioKind, duration_s: f64, to: Option<[f64; 2]>) -> Scenar
     .unwrap()
 }
 
-/// 2. Station keeping with the LQR (ρ = 0.25) for 30 s with the `thesis`
+/// Must-show 2: Station keeping with the LQR (ρ = 0.25) for 30 s with the `thesis`
 /// noise: the Kalman filters' RMS pitch/roll error is at least 30% below
 /// the complementary filter's.
 #[test]
@@ -62,7 +62,7 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
     assert!((kf - 0.109).abs() < 0.01, "{kf}");
 }
 
-/// 3. The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
+/// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
 /// 3 m move of the simulated robot within 1 cm, with quantized encoders and
 /// no slip, also while the heading turns by 90°. It is fed the true attitude,
 /// so this checks the odometry, not the attitude filters.
@@ -120,7 +120,7 @@ fn torque_power_above_20_hz(choices: LoopChoices) -> (f64, bool, Vec<(f64, f64)>
     (band_power_above(&spectrum, 20.0), s.fell, spectrum)
 }
 
-/// 5. The chapter 5 story: with the thesis's gyro noise and the full-rate
+/// Must-show 5: The chapter 5 story: with the thesis's gyro noise and the full-rate
 /// gains the wheel torques are noisy above 20 Hz; averaging the oversampled
 /// gyro and the FIR cut that power by at least 10 dB, and the robot balances.
 #[test]

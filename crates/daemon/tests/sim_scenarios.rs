@@ -57,7 +57,7 @@ fn sim(s: &SimSetup, sc: &Scenario) -> Summary {
     summary
 }
 
-/// 1. The inverse step of 10° in pitch, with torque saturation (3.75 N m).
+/// Must-show 1: The inverse step of 10° in pitch, with torque saturation (3.75 N m).
 /// Thesis: LQR about 3.5 s (Fig. 4.2), SISO about 2 s (Fig. 4.30).
 #[test]
 fn inverse_step() {
@@ -87,7 +87,7 @@ fn inverse_step() {
     }
 }
 
-/// 2. The move from (0, 0) to (3, 1): within 2.5% in at most 6.5 s with the
+/// Must-show 2: The move from (0, 0) to (3, 1): within 2.5% in at most 6.5 s with the
 /// tilt under 10°, on the default (physical) model (thesis: about 5.2 s).
 /// On the thesis's kinematics the LQR needs more lean per acceleration and
 /// misses both bounds: pinned.
@@ -116,7 +116,7 @@ fn move_to_3_1() {
     assert!(siso.settling_time_s.unwrap() <= 6.5 && siso.peak_tilt_deg < 10.0);
 }
 
-/// 3. The 0.5 Hz roll disturbance at 5° and 15° (Sec. 4.3.4, 4.4.5): the
+/// Must-show 3: The 0.5 Hz roll disturbance at 5° and 15° (Sec. 4.3.4, 4.4.5): the
 /// LQR's torques stay far below the nominal 1.74 N m and the maximum 3.75 N m
 /// (Fig. 4.6-4.7); the SISO's peak near 2.6 N m at 5° and saturate at 15°
 /// only at the start (Fig. 4.31-4.32).
@@ -165,7 +165,7 @@ fn roll_disturbance() {
     }
 }
 
-/// 6. With no controller the robot falls, and so it does with the LQR's sign
+/// Must-show 6: With no controller the robot falls, and so it does with the LQR's sign
 /// flipped: the checks tell a working controller from a broken one.
 #[test]
 fn broken_controllers_fall() {
@@ -211,8 +211,8 @@ fn bbr_sim(dir: &std::path::Path, name: &str) -> (Vec<u8>, serde_json::Value) {
     (std::fs::read(&log).unwrap(), v)
 }
 
-/// 4. The same command twice gives a byte-identical MCAP log and the same
-/// summary (all but `sim_speed`, the wall-clock speed). 5. The log read back.
+/// Must-show 4: The same command twice gives a byte-identical MCAP log and the same
+/// summary (all but `sim_speed`, the wall-clock speed); must-show 5: the log read back.
 #[test]
 fn deterministic_log_and_summary() {
     let dir = std::env::temp_dir().join(format!("bbr-sim-{}", std::process::id()));

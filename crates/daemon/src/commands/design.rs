@@ -14,6 +14,83 @@ pub enum DesignCommand {
     Check(CheckArgs),
     /// A loop's Bode plot (SVG) and its numbers (CSV), with its margins.
     Bode(BodeArgs),
+    /// The FIR torque filter of Sec. 5.1.2: its taps, magnitude and phase.
+    Filter(FilterArgs),
+}
+
+/// `bbr design filter` arguments.
+#[derive(Debug, Args)]
+pub struct FilterArgs {
+    /// Write the magnitude and phase plot here (SVG).
+    #[arg(long)]
+    svg: Option<std::path::PathBuf>,
+    /// Write the numbers here (CSV, - for standard output).
+    #[arg(long)]
+    csv: Option<String>,
+}
+
+fn filter(args: &FilterArgs) -> Result<ExitCode> {
+    use crate::design::bode_plot::{BodeRow, to_csv, write_svg};
+    use bbr_core::filter::fir::response;
+    use bbr_core::filter::fir_design::{LowPassReport, LowPassSpec, thesis_torque_fir};
+    let taps = thesis_torque_fir()?;
+    let fs_hz = 200.0;
+    let mut phase_unwrapped = 0.0;
+    let mut prev = 0.0;
+    let rows: Vec<BodeRow> = (1..=1000)
+        .map(|i| {
+            let f = i as f64 * 0.1;
+            let r = response(&taps, f, fs_hz);
+            let mut d = r.phase_rad - prev;
+            while d > std::f64::consts::PI {
+                d -= 2.0 * std::f64::consts::PI;
+            }
+            while d < -std::f64::consts::PI {
+                d += 2.0 * std::f64::consts::PI;
+            }
+            phase_unwrapped += d;
+            prev = r.phase_rad;
+            BodeRow {
+                frequency_hz: f,
+                magnitude_db: r.magnitude_db.max(-120.0),
+                phase_deg: phase_unwrapped.to_degrees(),
+            }
+        })
+        .collect();
+    if let Some(svg) = &args.svg {
+        write_svg(
+            &rows,
+            "FIR torque filter (Sec. 5.1.2): 5 taps at 200 Hz",
+            svg,
+        )?;
+    }
+    match args.csv.as_deref() {
+        Some("-") => {
+            print!("{}", to_csv(&rows));
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(path) => std::fs::write(path, to_csv(&rows))
+            .map_err(|e| anyhow::anyhow!("cannot write {path}: {e}"))?,
+        None => {}
+    }
+    let spec = LowPassSpec::thesis_torque();
+    let rep = LowPassReport::measure(&taps, &spec, 2000);
+    println!("FIR torque filter, 200 Hz, pass band to 17 Hz, stop band from 28 Hz");
+    println!("  taps: {taps:?}");
+    println!(
+        "  pass band: {:.2} to {:.2} dB; at 17 Hz {:.2} dB",
+        rep.pass_min_db, rep.pass_max_db, rep.pass_edge_db
+    );
+    println!(
+        "  stop band (28-100 Hz): at most {:.2} dB (at {:.1} Hz)",
+        rep.stop_max_db, rep.stop_max_at_hz
+    );
+    println!(
+        "  group delay: {:.1} samples = {:.1} ms",
+        rep.group_delay_samples,
+        rep.group_delay_s * 1e3
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The loop on the command line.
@@ -178,6 +255,7 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
 pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
     match cmd {
         DesignCommand::Bode(args) => bode(args),
+        DesignCommand::Filter(args) => filter(args),
         DesignCommand::Check(args) => {
             let loaded = args.model.load()?;
             let mut reports = Vec::new();

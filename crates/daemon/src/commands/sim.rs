@@ -74,6 +74,9 @@ pub struct SimArgs {
     /// The heading the move turns to on its way [deg] (default 0).
     #[arg(long, allow_hyphen_values = true)]
     yaw_deg: Option<f64>,
+    /// A constant disturbance torque T1,T2,T3 added to the wheels' applied torques [N m].
+    #[arg(long, allow_hyphen_values = true)]
+    torque_offset: Option<String>,
     /// The roll disturbance's amplitude [deg] (default 5).
     #[arg(long)]
     amplitude_deg: Option<f64>,
@@ -233,6 +236,10 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         args.amplitude_deg,
         &limits,
     )?;
+    if let Some(t) = &args.torque_offset {
+        let v = super::model::parse_list("--torque-offset", t, 3)?;
+        scenario.torque_offset_nm = nalgebra::Vector3::new(v[0], v[1], v[2]);
+    }
     if let Some(y) = args.yaw_deg {
         scenario.yaw_target_rad = y.to_radians();
     }

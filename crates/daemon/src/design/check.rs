@@ -278,10 +278,14 @@ fn yaw_feedback_loop(
 
 fn inverse_step_row(pitch_rad: &[f64], peak_nm: f64, how: &str) -> Row {
     let settle = settling_time_s(pitch_rad, 0.0, SETTLING_BAND_RAD, DT_S);
+    let overshoot =
+        pitch_rad.iter().copied().fold(0.0f64, f64::min).abs() / INVERSE_STEP_RAD * 100.0;
     Row::new(4, "inverse step, pitch", "settling time (0.5 deg)")
         .value(settle, "s")
         .bound("2-4 s", settle.is_some_and(|t| (2.0..=4.0).contains(&t)))
-        .note(format!("{how}; peak wheel torque {peak_nm:.2} N m"))
+        .note(format!(
+            "{how}; overshoot {overshoot:.1}%; peak wheel torque {peak_nm:.2} N m"
+        ))
 }
 
 fn saturation_rows(peaks_nm: &[(f64, f64)]) -> Vec<Row> {
@@ -302,6 +306,55 @@ fn saturation_rows(peaks_nm: &[(f64, f64)]) -> Vec<Row> {
             })
         })
         .collect()
+}
+
+/// The singular values of the MIMO loop of a state feedback broken at all
+/// three plant inputs, L(jω) = K (jωI − A)⁻¹ B: the largest singular value
+/// of S = (I + L)⁻¹ up to `band_s_hz`, of T = L (I + L)⁻¹ above `band_t_hz`,
+/// and the least singular value of I + L over all frequencies (the
+/// multivariable modulus margin).
+pub fn mimo_state_feedback_figures(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    band_s_hz: f64,
+    band_t_hz: f64,
+) -> (f64, f64, f64) {
+    use nalgebra::Complex;
+    let n = a.nrows();
+    let m = b.ncols();
+    let to_c = |x: &DMatrix<f64>| x.map(|v| Complex::new(v, 0.0));
+    let (ac, bc, kc) = (to_c(a), to_c(b), to_c(k));
+    let mut s_max: f64 = 0.0;
+    let mut t_max: f64 = 0.0;
+    let mut modulus = f64::INFINITY;
+    for i in 0..=400 {
+        let f_hz = 10f64.powf(-3.0 + 6.0 * i as f64 / 400.0);
+        let jw = Complex::new(0.0, 2.0 * PI * f_hz);
+        let m_jw = DMatrix::<Complex<f64>>::identity(n, n) * jw - &ac;
+        let Some(x) = m_jw.lu().solve(&bc) else {
+            continue;
+        };
+        let l = &kc * x;
+        let i_plus_l = DMatrix::<Complex<f64>>::identity(m, m) + &l;
+        let sv = i_plus_l.clone().singular_values();
+        let min_sv = sv.iter().copied().fold(f64::INFINITY, f64::min);
+        modulus = modulus.min(min_sv);
+        if f_hz <= band_s_hz && min_sv > 0.0 {
+            s_max = s_max.max(1.0 / min_sv);
+        }
+        if f_hz >= band_t_hz {
+            if let Some(inv) = i_plus_l.try_inverse() {
+                let t = &l * inv;
+                t_max = t_max.max(t.singular_values().iter().copied().fold(0.0, f64::max));
+            }
+        }
+    }
+    (s_max, t_max, modulus)
+}
+
+fn db(x: f64) -> f64 {
+    20.0 * x.log10()
 }
 
 /// The LQR's requirement table.
@@ -334,6 +387,24 @@ pub fn check_lqr(model: &BallBot, config: &LqrConfig) -> Result<(Report, LqrGain
     let a = DMatrix::from_fn(10, 10, |i, j| lin.a[(i, j)]);
     let b = DMatrix::from_fn(10, 3, |i, j| lin.b[(i, j)]);
     let k = DMatrix::from_fn(3, 10, |i, j| gains.k[(i, j)]);
+    let (s_max, t_max, modulus) = mimo_state_feedback_figures(&a, &b, &k, 2.0, 100.0);
+    let subject = "LQR, all three inputs (MIMO)";
+    rows.push(
+        Row::new(1, subject, "least singular value of I + L")
+            .value(Some(modulus), "-")
+            .bound(">= 0.5 (gain margin >= 6 dB)", modulus >= 0.5)
+            .note("1 for any LQR (Kalman's inequality)"),
+    );
+    rows.push(
+        Row::new(2, subject, "max singular value of S up to 2 Hz")
+            .value(Some(db(s_max)), "dB")
+            .bound("<= -14 dB", db(s_max) <= -14.0),
+    );
+    rows.push(
+        Row::new(3, subject, "max singular value of T above 100 Hz")
+            .value(Some(db(t_max)), "dB")
+            .bound("<= -14 dB", db(t_max) <= -14.0),
+    );
     let a_cl = &a - &b * &k;
     let b_w: DVector<f64> = -(&b * k.column(3));
     let sim = Sampled::new(&a_cl, &b_w, DT_S)?;

@@ -7,3 +7,4 @@ pub mod clock;
 pub mod control_loop;
 pub mod estimator;
 pub mod frame;
+pub mod link;

@@ -7,8 +7,12 @@ use super::scenario::{Scenario, ScenarioKind};
 use super::summary::{Summary, SummaryBuilder};
 use crate::design::lqr::LqrConfig;
 use crate::runtime::assemble::{LoopChoices, build_loop};
+use crate::runtime::clock::{Clock, SimClock};
+use crate::runtime::frame::SensorFrame;
+use crate::runtime::link::RobotLink;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::{BallBot, Kinematics, ModelParams};
+use nalgebra::Vector3;
 use std::time::Instant;
 
 /// Stop integrating once the body lies this far over \[rad\]: it has long
@@ -34,6 +38,37 @@ pub struct SimSetup {
     pub seed: u64,
 }
 
+/// The simulated robot under a scenario's disturbances, as the loop sees it.
+pub struct SimLink<'a> {
+    robot: SimRobot,
+    scenario: &'a Scenario,
+    clock: SimClock,
+    tick_ns: u64,
+}
+
+impl SimLink<'_> {
+    /// The robot.
+    pub fn robot(&self) -> &SimRobot {
+        &self.robot
+    }
+}
+
+impl RobotLink for SimLink<'_> {
+    fn sense(&mut self) -> SensorFrame {
+        self.robot.sense()
+    }
+
+    fn actuate(&mut self, wheel_nm: &Vector3<f64>) {
+        let t_s = self.clock.now_ns() as f64 * 1e-9;
+        self.robot.step(
+            wheel_nm,
+            &self.scenario.torque_offset_nm,
+            &self.scenario.push(t_s),
+        );
+        self.clock.advance_ns(self.tick_ns);
+    }
+}
+
 /// Runs `scenario`; `on_record` sees every tick's record (for the log and
 /// the pictures). Deterministic: the same setup gives the same records.
 pub fn run(
@@ -43,7 +78,7 @@ pub fn run(
 ) -> anyhow::Result<Summary> {
     let model = BallBot::new(setup.params, setup.kinematics);
     let mut control = build_loop(&model, &setup.lqr, &setup.choices, &setup.profile)?;
-    let mut robot = SimRobot::new(
+    let robot = SimRobot::new(
         setup.params,
         setup.kinematics,
         &setup.profile,
@@ -52,16 +87,23 @@ pub fn run(
         setup.lqr.loop_rate_hz,
     )?;
     let dt_s = 1.0 / setup.lqr.loop_rate_hz;
+    let mut link = SimLink {
+        robot,
+        scenario,
+        clock: SimClock::new(),
+        tick_ns: (dt_s * 1e9).round() as u64,
+    };
     let ticks = (scenario.duration_s / dt_s).round() as u64;
     let setpoint = scenario.setpoint_m();
     let move_start = scenario.move_start_s();
     let mut summary = SummaryBuilder::new(dt_s);
     let wall = Instant::now();
     for tick in 0..ticks {
-        let t_s = tick as f64 * dt_s;
-        let frame = robot.sense();
+        let t_s = link.clock.now_ns() as f64 * 1e-9;
+        let frame = link.sense();
         let reference = scenario.reference(t_s);
         let out = control.tick(&frame, &reference, &scenario.measurement_offset(t_s));
+        let robot = link.robot();
         let truth = *robot.state();
         let record = TickRecord {
             t_ns: frame.t_ns,
@@ -84,14 +126,10 @@ pub fn run(
         if robot.tilt_rad() > STOP_TILT_RAD {
             break;
         }
-        robot.step(
-            &out.wheel_nm,
-            &scenario.torque_offset_nm,
-            &scenario.push(t_s),
-        );
+        link.actuate(&out.wheel_nm);
     }
     let elapsed = wall.elapsed().as_secs_f64();
-    let simulated = robot.t_ns() as f64 * 1e-9;
+    let simulated = link.clock.now_ns() as f64 * 1e-9;
     let is_move = matches!(scenario.kind, ScenarioKind::Move | ScenarioKind::Demo);
     Ok(summary.finish(
         scenario.kind.name(),
