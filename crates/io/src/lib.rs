@@ -1,11 +1,52 @@
 //! # bbr-io
 //!
-//! The daemon's link to the robot's hardware: serial framing and protocols for
-//! the IMU board and the motor drivers, and the threads that move bytes.
+//! The daemon's link to the robot's hardware: the wire protocol of the IMU
+//! board and the motor board, an ODrive backend for the motors, and the
+//! serial threads that move the bytes and hand the data to the 200 Hz loop.
+//!
+//! - [`ImuSource`], [`MotorFeedbackSource`], [`MotorSink`] (and
+//!   [`LinkMonitor`] for health) are what the loop uses: they never block,
+//!   lock or allocate. [`ImuLink`] and [`MotorLink`] implement them.
+//! - [`protocol`]: the frames (IMU sample, motor command, motor feedback,
+//!   heartbeat), encoded by hand, little-endian, fixed sizes, CRC-16/
+//!   CCITT-FALSE, COBS-framed ([`cobs_frame`]); `docs/protocol.md` is the
+//!   reference, with test vectors.
+//! - [`decoder::Decoder`]: bytes in, checked frames out, resynchronizing at
+//!   the next delimiter after garbage.
+//! - [`link`]: counters (ok, dropped by cause, out of sequence, missed,
+//!   late, …), the silence timeout and the port-lost fault.
+//! - [`serial`]: one thread per link (a current-thread tokio runtime with
+//!   tokio-serial), reopening a lost port with back-off and logging it
+//!   (`tracing`). [`odrive`]: the ODrive ASCII backend behind [`MotorLink`].
+//! - [`config`]: serde settings (`deny_unknown_fields`, units in names).
 //!
 //! Belongs here: wire formats, serial ports, link-health counters, and the
 //! lock-free hand-over of samples to the 200 Hz loop.
 //! Does not belong here: any control law, estimator or model (those live in
 //! `bbr-core` and `bbr-plant`); this crate moves data, it does not decide.
-//!
-//! Nothing is implemented here yet: the serial I/O is its own issue.
+//! It knows no control law: a torque command goes out as it came in.
+
+pub mod cobs_frame;
+pub mod config;
+pub mod decoder;
+pub mod error;
+pub mod link;
+pub mod odrive;
+pub mod protocol;
+pub mod serial;
+pub mod spsc;
+pub mod traits;
+
+pub use config::{
+    ImuConfig, IoConfig, MotorBoardConfig, MotorsConfig, OdriveAxisConfig, OdriveConfig,
+    SerialPortConfig,
+};
+pub use decoder::{DecodeStats, Decoder};
+pub use error::{ConfigError, IoError};
+pub use link::{LinkCounters, LinkFault, LinkHealth};
+pub use protocol::{Frame, FrameError, FrameKind, Payload};
+pub use serial::{ImuLink, MotorLink};
+pub use traits::{
+    ImuReading, ImuSource, LinkMonitor, MotorFeedbackSource, MotorReading, MotorSink, SendError,
+    TorqueCommand,
+};

@@ -1,0 +1,580 @@
+//! The serial threads: one std thread per link, each running a
+//! current-thread tokio runtime with the port (tokio-serial). The reader
+//! decodes, checks and queues; the writer (motor board) sends the newest
+//! command when the loop rings, and a heartbeat at its period. A lost port
+//! is reported to the loop at once and reopened with exponential back-off;
+//! every loss, failed attempt and reopening is logged (`tracing`).
+
+use crate::config::{ImuConfig, MotorBoardConfig, MotorsConfig, SerialPortConfig};
+use crate::decoder::Decoder;
+use crate::error::IoError;
+use crate::link::{LinkCounters, LinkHealth, LinkShared, SequenceTracker};
+use crate::protocol::{
+    CommandMode, Frame, FrameError, Heartbeat, MAX_WIRE_LEN, MotorCommand, Payload,
+};
+use crate::spsc::{
+    CommandInbox, CommandSender, Doorbell, DoorbellListener, FeedbackOutbox, ImuReceiver,
+    MotorReceiver, command_buffer, feedback_buffer, take_command,
+};
+use crate::traits::{
+    ImuReading, ImuSource, LinkMonitor, MotorFeedbackSource, MotorReading, MotorSink, SendError,
+    TorqueCommand,
+};
+use std::future::Future;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::sync::oneshot;
+use tokio_serial::{SerialPortBuilderExt, SerialStream};
+use tracing::{debug, info, warn};
+
+/// Reports the outcome of a worker's start-up (ports opened or not).
+pub(crate) type Ready = mpsc::SyncSender<Result<(), IoError>>;
+/// Tells a worker to stop.
+pub(crate) type Stop = oneshot::Receiver<()>;
+
+/// A link's thread; dropping it stops the thread and waits for it.
+#[derive(Debug)]
+pub(crate) struct Worker {
+    name: &'static str,
+    stop: Option<oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        if let Some(thread) = self.thread.take() {
+            if thread.join().is_err() {
+                warn!(thread = self.name, "serial thread panicked");
+            }
+        }
+    }
+}
+
+/// Starts `body` on its own thread in a current-thread runtime and waits
+/// until it reports, through `Ready`, that its ports are open (or not).
+pub(crate) fn spawn_worker<F, Fut>(
+    name: &'static str,
+    shared: Arc<LinkShared>,
+    body: F,
+) -> Result<Worker, IoError>
+where
+    F: FnOnce(Ready, Stop) -> Fut + Send + 'static,
+    Fut: Future<Output = ()>,
+{
+    let (ready_tx, ready_rx) = mpsc::sync_channel(1);
+    let (stop_tx, stop_rx) = oneshot::channel();
+    let thread = std::thread::Builder::new()
+        .name(name.to_owned())
+        .spawn(move || {
+            match tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+            {
+                Ok(rt) => rt.block_on(body(ready_tx, stop_rx)),
+                Err(source) => {
+                    let _ = ready_tx.send(Err(IoError::Start {
+                        what: "tokio runtime",
+                        source,
+                    }));
+                }
+            }
+            shared.set_stopped();
+        })
+        .map_err(|source| IoError::Start {
+            what: "serial thread",
+            source,
+        })?;
+    let worker = Worker {
+        name,
+        stop: Some(stop_tx),
+        thread: Some(thread),
+    };
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(worker),
+        Ok(Err(e)) => Err(e),
+        Err(_) => Err(IoError::ThreadDied { name }),
+    }
+}
+
+/// Opens a port (inside a tokio runtime): 8N1, no flow control, exclusive.
+/// The error names the path.
+pub(crate) fn open_port(cfg: &SerialPortConfig) -> Result<SerialStream, IoError> {
+    let open_error = |reason: String| IoError::Open {
+        path: cfg.path.clone(),
+        reason,
+    };
+    if !Path::new(&cfg.path).exists() {
+        return Err(open_error("no such file or device".to_owned()));
+    }
+    tokio_serial::new(&cfg.path, cfg.baud)
+        .data_bits(tokio_serial::DataBits::Eight)
+        .parity(tokio_serial::Parity::None)
+        .stop_bits(tokio_serial::StopBits::One)
+        .flow_control(tokio_serial::FlowControl::None)
+        .open_native_async()
+        .map_err(|e| open_error(e.to_string()))
+}
+
+/// Reopens a lost port with exponential back-off until it opens (`Some`)
+/// or the link is told to stop (`None`).
+pub(crate) async fn reopen(cfg: &SerialPortConfig, stop: &mut Stop) -> Option<SerialStream> {
+    let mut delay = cfg.reopen_min();
+    let mut attempts: u32 = 0;
+    loop {
+        tokio::select! {
+            _ = &mut *stop => return None,
+            () = tokio::time::sleep(delay) => {}
+        }
+        attempts += 1;
+        match open_port(cfg) {
+            Ok(port) => {
+                info!(path = %cfg.path, attempts, "serial port reopened");
+                return Some(port);
+            }
+            Err(e) => {
+                debug!(path = %cfg.path, attempts, error = %e, retry_in_ms = delay.as_millis() as u64, "reopening failed");
+                delay = (delay * 2).min(cfg.reopen_max());
+            }
+        }
+    }
+}
+
+/// Host µs since `epoch`, wrapping (the host's "device time").
+pub(crate) fn host_time_us(epoch: Instant) -> u32 {
+    (epoch.elapsed().as_micros() & u128::from(u32::MAX)) as u32
+}
+
+fn count_error(c: &mut LinkCounters, e: &FrameError) {
+    c.dropped += 1;
+    match e {
+        FrameError::Crc { .. } => c.crc_errors += 1,
+        FrameError::Version { .. } => c.version_errors += 1,
+        FrameError::UnknownKind { .. } | FrameError::Field { .. } => c.content_errors += 1,
+        FrameError::Cobs(_)
+        | FrameError::TooLong { .. }
+        | FrameError::TooShort { .. }
+        | FrameError::Length { .. } => c.framing_errors += 1,
+    }
+}
+
+/// What a framed link does with the good frames of its kind.
+trait FrameHandler {
+    /// Takes a good frame; returns whether it was of a kind this link uses
+    /// (heartbeats are handled before).
+    fn on_frame(&mut self, frame: &Frame, at: Instant, c: &mut LinkCounters) -> bool;
+}
+
+struct ImuHandler {
+    tx: rtrb::Producer<ImuReading>,
+}
+
+impl FrameHandler for ImuHandler {
+    fn on_frame(&mut self, frame: &Frame, at: Instant, c: &mut LinkCounters) -> bool {
+        let Payload::ImuSample(sample) = frame.payload else {
+            return false;
+        };
+        let reading = ImuReading {
+            seq: frame.seq,
+            device_time_us: frame.device_time_us,
+            received_at: at,
+            sample,
+        };
+        if self.tx.push(reading).is_err() {
+            c.queue_full += 1;
+        }
+        true
+    }
+}
+
+struct BoardHandler {
+    tx: FeedbackOutbox,
+    rad_per_count: f64,
+}
+
+impl FrameHandler for BoardHandler {
+    fn on_frame(&mut self, frame: &Frame, at: Instant, _: &mut LinkCounters) -> bool {
+        let Payload::MotorFeedback(fb) = frame.payload else {
+            return false;
+        };
+        let reading = MotorReading {
+            seq: frame.seq,
+            device_time_us: Some(frame.device_time_us),
+            received_at: at,
+            wheel_angle_rad: fb.encoder_counts.map(|n| f64::from(n) * self.rad_per_count),
+            wheel_velocity_rad_s: fb.velocity_rad_s,
+            current_a: Some(fb.current_a),
+            wheel_faults: [fb.motor_faults(0), fb.motor_faults(1), fb.motor_faults(2)],
+            board_faults: fb.board_faults(),
+        };
+        self.tx.write(Some(reading));
+        true
+    }
+}
+
+/// The writer's half of the motor board link.
+struct BoardTx {
+    rx: CommandInbox,
+    bell: DoorbellListener,
+    heartbeat: tokio::time::Interval,
+    seq: u16,
+    epoch: Instant,
+}
+
+impl BoardTx {
+    fn newest(&mut self) -> Option<TorqueCommand> {
+        take_command(&mut self.rx)
+    }
+
+    fn frame(&mut self, payload: Payload) -> ([u8; MAX_WIRE_LEN], usize) {
+        let frame = Frame {
+            seq: self.seq,
+            device_time_us: host_time_us(self.epoch),
+            payload,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        let mut out = [0u8; MAX_WIRE_LEN];
+        let n = frame.encode(&mut out);
+        (out, n)
+    }
+
+    fn command(&mut self, cmd: &TorqueCommand) -> ([u8; MAX_WIRE_LEN], usize) {
+        self.frame(Payload::MotorCommand(MotorCommand {
+            mode: CommandMode::Torque,
+            enable: cmd.enable_bits(),
+            setpoint: cmd.torque_nm,
+        }))
+    }
+}
+
+/// What woke the writer.
+enum TxEvent {
+    /// The loop rang: a command is queued.
+    Command,
+    /// Time for a heartbeat.
+    Heartbeat,
+}
+
+async fn tx_event(tx: &mut Option<BoardTx>) -> TxEvent {
+    match tx {
+        Some(t) => tokio::select! {
+            () = t.bell.wait() => TxEvent::Command,
+            _ = t.heartbeat.tick() => TxEvent::Heartbeat,
+        },
+        None => std::future::pending().await,
+    }
+}
+
+/// Everything a framed link (IMU or motor board) runs with.
+struct FramedLink<H> {
+    cfg: SerialPortConfig,
+    shared: Arc<LinkShared>,
+    handler: H,
+    tx: Option<BoardTx>,
+    counters: LinkCounters,
+    decoder: Decoder,
+    tracker: SequenceTracker,
+}
+
+enum Ended {
+    Stopped,
+    Lost,
+}
+
+impl<H: FrameHandler> FramedLink<H> {
+    fn on_bytes(&mut self, bytes: &[u8]) {
+        let at = Instant::now();
+        let Self {
+            cfg,
+            shared,
+            handler,
+            counters,
+            decoder,
+            tracker,
+            ..
+        } = self;
+        for &byte in bytes {
+            match decoder.push(byte) {
+                None => {}
+                Some(Ok(frame)) => {
+                    counters.frames_ok += 1;
+                    tracker.observe(frame.seq, at, counters);
+                    let used = if let Payload::Heartbeat(hb) = frame.payload {
+                        shared.heartbeat_received(hb.status);
+                        true
+                    } else {
+                        handler.on_frame(&frame, at, counters)
+                    };
+                    if used {
+                        shared.frame_received(at);
+                    } else {
+                        counters.unexpected += 1;
+                    }
+                }
+                Some(Err(e)) => {
+                    count_error(counters, &e);
+                    debug!(path = %cfg.path, error = %e, "frame dropped");
+                }
+            }
+        }
+        shared.publish(counters);
+    }
+
+    /// Runs on an open port until it is lost or the link is stopped.
+    async fn serve(&mut self, port: &mut SerialStream, stop: &mut Stop) -> Ended {
+        let mut buf = [0u8; 512];
+        loop {
+            tokio::select! {
+                _ = &mut *stop => return Ended::Stopped,
+                r = port.read(&mut buf) => match r {
+                    Ok(0) => {
+                        warn!(path = %self.cfg.path, "serial port closed (end of file)");
+                        return Ended::Lost;
+                    }
+                    Ok(n) => self.on_bytes(&buf[..n]),
+                    Err(e) => {
+                        warn!(path = %self.cfg.path, error = %e, "serial port lost");
+                        return Ended::Lost;
+                    }
+                },
+                ev = tx_event(&mut self.tx) => {
+                    let Some(tx) = self.tx.as_mut() else { continue };
+                    let (bytes, n) = match ev {
+                        TxEvent::Command => {
+                            let Some(cmd) = tx.newest() else { continue };
+                            tx.command(&cmd)
+                        }
+                        TxEvent::Heartbeat => {
+                            let rx_dropped = (self.counters.dropped & 0xFFFF) as u16;
+                            tx.frame(Payload::Heartbeat(Heartbeat { status: 0, rx_dropped }))
+                        }
+                    };
+                    if let Err(e) = port.write_all(&bytes[..n]).await {
+                        warn!(path = %self.cfg.path, error = %e, "serial port lost (write)");
+                        return Ended::Lost;
+                    }
+                },
+            }
+        }
+    }
+
+    async fn run(mut self, mut port: SerialStream, mut stop: Stop) {
+        loop {
+            match self.serve(&mut port, &mut stop).await {
+                Ended::Stopped => {
+                    if let Some(tx) = self.tx.as_mut() {
+                        // Let go of the motors on the way out (best effort).
+                        let (bytes, n) = tx.command(&TorqueCommand::OFF);
+                        let _ = port.write_all(&bytes[..n]).await;
+                        let _ = port.flush().await;
+                    }
+                    return;
+                }
+                Ended::Lost => {}
+            }
+            drop(port);
+            self.shared.set_port_up(false);
+            let reopened = reopen(&self.cfg, &mut stop).await;
+            // Commands that came while the port was down are stale.
+            if let Some(t) = self.tx.as_mut() {
+                let _ = t.newest();
+            }
+            let Some(p) = reopened else { return };
+            port = p;
+            self.counters.reopens += 1;
+            self.decoder.reset();
+            self.tracker.reset();
+            self.shared.publish(&self.counters);
+            self.shared.set_port_up(true);
+        }
+    }
+}
+
+/// The IMU board's link: its serial thread and the loop's end of its ring.
+#[derive(Debug)]
+pub struct ImuLink {
+    receiver: ImuReceiver,
+    _worker: Worker,
+}
+
+impl ImuLink {
+    /// Validates `cfg`, opens the port (an error names its path) and starts
+    /// the link's thread.
+    pub fn start(cfg: &ImuConfig) -> Result<Self, IoError> {
+        cfg.validate("imu")?;
+        let shared = Arc::new(LinkShared::new(Duration::from_millis(cfg.timeout_ms)));
+        let (tx, rx) = rtrb::RingBuffer::new(cfg.queue_len);
+        let port_cfg = cfg.port.clone();
+        let late = cfg.late_ms.map(Duration::from_millis);
+        let thread_shared = Arc::clone(&shared);
+        let worker = spawn_worker(
+            "bbr-io-imu",
+            Arc::clone(&shared),
+            move |ready: Ready, stop: Stop| async move {
+                let port = match open_port(&port_cfg) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = ready.send(Err(e));
+                        return;
+                    }
+                };
+                info!(path = %port_cfg.path, baud = port_cfg.baud, "IMU link open");
+                let _ = ready.send(Ok(()));
+                FramedLink {
+                    cfg: port_cfg,
+                    shared: thread_shared,
+                    handler: ImuHandler { tx },
+                    tx: None,
+                    counters: LinkCounters::default(),
+                    decoder: Decoder::new(),
+                    tracker: SequenceTracker::new(late),
+                }
+                .run(port, stop)
+                .await;
+            },
+        )?;
+        Ok(Self {
+            receiver: ImuReceiver::new(rx, shared),
+            _worker: worker,
+        })
+    }
+}
+
+impl LinkMonitor for ImuLink {
+    fn health(&self, now: Instant) -> LinkHealth {
+        self.receiver.health(now)
+    }
+}
+
+impl ImuSource for ImuLink {
+    fn drain(&mut self, out: &mut [ImuReading]) -> usize {
+        self.receiver.drain(out)
+    }
+}
+
+/// The motors' link, whatever the backend: its serial thread, the loop's
+/// end of the feedback ring and of the command ring. Dropping it sends a
+/// last "all motors off" and stops the thread.
+#[derive(Debug)]
+pub struct MotorLink {
+    feedback: MotorReceiver,
+    commands: CommandSender,
+    _worker: Worker,
+}
+
+impl MotorLink {
+    /// Validates `cfg`, opens the port(s) (an error names the path) and
+    /// starts the backend's thread.
+    pub fn start(cfg: &MotorsConfig) -> Result<Self, IoError> {
+        match cfg {
+            MotorsConfig::Board(b) => Self::start_board(b),
+            MotorsConfig::Odrive(o) => crate::odrive::start(o),
+        }
+    }
+
+    /// The motor board backend (`docs/protocol.md`).
+    pub fn start_board(cfg: &MotorBoardConfig) -> Result<Self, IoError> {
+        cfg.validate("motors.board")?;
+        let shared = Arc::new(LinkShared::new(Duration::from_millis(cfg.timeout_ms)));
+        let (fb_tx, fb_rx) = feedback_buffer();
+        let (cmd_tx, cmd_rx) = command_buffer();
+        let (bell, bell_rx) = Doorbell::pair().map_err(|source| IoError::Start {
+            what: "doorbell socket",
+            source,
+        })?;
+        let port_cfg = cfg.port.clone();
+        let late = cfg.late_ms.map(Duration::from_millis);
+        let heartbeat = Duration::from_millis(cfg.heartbeat_ms);
+        let rad_per_count = std::f64::consts::TAU / f64::from(cfg.counts_per_rev);
+        let thread_shared = Arc::clone(&shared);
+        let worker = spawn_worker(
+            "bbr-io-motor-board",
+            Arc::clone(&shared),
+            move |ready: Ready, stop: Stop| async move {
+                let bell = match DoorbellListener::new(bell_rx) {
+                    Ok(b) => b,
+                    Err(source) => {
+                        let _ = ready.send(Err(IoError::Start {
+                            what: "doorbell socket",
+                            source,
+                        }));
+                        return;
+                    }
+                };
+                let port = match open_port(&port_cfg) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let _ = ready.send(Err(e));
+                        return;
+                    }
+                };
+                info!(path = %port_cfg.path, baud = port_cfg.baud, "motor board link open");
+                let _ = ready.send(Ok(()));
+                let mut heartbeat = tokio::time::interval(heartbeat);
+                heartbeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+                let epoch = thread_shared.epoch();
+                FramedLink {
+                    cfg: port_cfg,
+                    shared: thread_shared,
+                    handler: BoardHandler {
+                        tx: fb_tx,
+                        rad_per_count,
+                    },
+                    tx: Some(BoardTx {
+                        rx: cmd_rx,
+                        bell,
+                        heartbeat,
+                        seq: 0,
+                        epoch,
+                    }),
+                    counters: LinkCounters::default(),
+                    decoder: Decoder::new(),
+                    tracker: SequenceTracker::new(late),
+                }
+                .run(port, stop)
+                .await;
+            },
+        )?;
+        Ok(Self::from_parts(
+            MotorReceiver::new(fb_rx, Arc::clone(&shared)),
+            CommandSender::new(cmd_tx, bell, shared),
+            worker,
+        ))
+    }
+
+    pub(crate) fn from_parts(
+        feedback: MotorReceiver,
+        commands: CommandSender,
+        worker: Worker,
+    ) -> Self {
+        Self {
+            feedback,
+            commands,
+            _worker: worker,
+        }
+    }
+}
+
+impl LinkMonitor for MotorLink {
+    fn health(&self, now: Instant) -> LinkHealth {
+        self.feedback.health(now)
+    }
+}
+
+impl MotorFeedbackSource for MotorLink {
+    fn latest(&mut self) -> Option<MotorReading> {
+        self.feedback.latest()
+    }
+}
+
+impl MotorSink for MotorLink {
+    fn send(&mut self, cmd: &TorqueCommand) -> Result<(), SendError> {
+        self.commands.send(cmd)
+    }
+}
