@@ -31,7 +31,6 @@
 use crate::kinematics::{Frames, Kinematics, body_bias, body_jacobians};
 use crate::params::ModelParams;
 use crate::rk4::Dynamics;
-use crate::torque::wheel_azimuths_rad;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Generalized coordinates q = [x_S, y_S, ψx, ψy, ψz] (m, m, rad, rad, rad).
@@ -78,18 +77,11 @@ struct Terms {
 impl BallBot {
     /// The model with the given parameters and kinematics.
     pub fn new(params: ModelParams, kinematics: Kinematics) -> Self {
-        let (sa, ca) = params.alpha_rad.sin_cos();
-        let beta = wheel_azimuths_rad(params.beta_rad);
-        let axis = |b: f64| {
-            let (sb, cb) = b.sin_cos();
-            let r = Vector3::new(sa * cb, sa * sb, ca) * params.r_s;
-            let u = Vector3::new(-sb, cb, 0.0);
-            r.cross(&u)
-        };
+        let axes = crate::torque::wheel_axes_body(params.r_s, params.alpha_rad, params.beta_rad);
         Self {
             params,
             kinematics,
-            wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+            wheel_axes_body: axes,
             external: ExternalForce::default(),
         }
     }

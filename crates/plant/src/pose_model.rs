@@ -17,7 +17,6 @@ pub use crate::model3d::ExternalForce;
 use crate::model3d::{BallBot, Coords, State, Torques};
 use crate::params::ModelParams;
 use crate::rk4::Dynamics;
-use crate::torque::wheel_azimuths_rad;
 use nalgebra::{Matrix3, Quaternion, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// The pose-form state.
@@ -34,15 +33,10 @@ pub struct PoseBallBot {
 impl PoseBallBot {
     /// The model with the given parameters (physical kinematics).
     pub fn new(params: ModelParams) -> Self {
-        let (sa, ca) = params.alpha_rad.sin_cos();
-        let beta = wheel_azimuths_rad(params.beta_rad);
-        let axis = |b: f64| {
-            let (sb, cb) = b.sin_cos();
-            Vector3::new(sa * cb, sa * sb, ca).cross(&Vector3::new(-sb, cb, 0.0)) * params.r_s
-        };
+        let axes = crate::torque::wheel_axes_body(params.r_s, params.alpha_rad, params.beta_rad);
         Self {
             params,
-            wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+            wheel_axes_body: axes,
             external: ExternalForce::default(),
         }
     }

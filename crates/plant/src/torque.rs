@@ -20,6 +20,19 @@ pub fn wheel_azimuths_rad(beta_rad: f64) -> [f64; 3] {
     ]
 }
 
+/// The wheels' axes d_i = r_Wi × u_Wi in the body frame \[m\] (Eq. 3.21-3.23):
+/// contact points r_Wi = r_S [sin α cos β_i, sin α sin β_i, cos α] and rim
+/// directions u_Wi = [−sin β_i, cos β_i, 0]. A wheel's rate relative to the
+/// body is φ̇_i = (ω_S − ω_B)·(R d_i) / r_W.
+pub fn wheel_axes_body(r_s_m: f64, alpha_rad: f64, beta_rad: f64) -> [nalgebra::Vector3<f64>; 3] {
+    let (sa, ca) = alpha_rad.sin_cos();
+    wheel_azimuths_rad(beta_rad).map(|b| {
+        let (sb, cb) = b.sin_cos();
+        let r = nalgebra::Vector3::new(sa * cb, sa * sb, ca) * r_s_m;
+        r.cross(&nalgebra::Vector3::new(-sb, cb, 0.0))
+    })
+}
+
 /// Eq. 2.51 (corrected): virtual torques (τ_x, τ_y, τ_z) from the wheel
 /// torques (τ_1, τ_2, τ_3), with τ_z clockwise as in the 2D model.
 pub fn virtual_from_wheel(alpha_rad: f64, beta_rad: f64) -> Matrix3<f64> {

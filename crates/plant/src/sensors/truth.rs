@@ -20,7 +20,6 @@ use crate::kinematics::{Frames, Kinematics, body_bias, body_jacobians};
 use crate::model3d::{Coords, State};
 use crate::params::ModelParams;
 use crate::pose_model::PoseState;
-use crate::torque::wheel_azimuths_rad;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 /// The physical quantities the sensors measure at one instant.
@@ -91,18 +90,12 @@ impl TruthModel {
                 ));
             }
         }
-        let (sa, ca) = params.alpha_rad.sin_cos();
-        let beta = wheel_azimuths_rad(params.beta_rad);
-        let axis = |b: f64| {
-            let (sb, cb) = b.sin_cos();
-            let r = Vector3::new(sa * cb, sa * sb, ca) * params.r_s;
-            r.cross(&Vector3::new(-sb, cb, 0.0))
-        };
+        let axes = crate::torque::wheel_axes_body(params.r_s, params.alpha_rad, params.beta_rad);
         Ok(Self {
             r_s: params.r_s,
             r_w: params.r_w,
             g: params.g,
-            wheel_axes_body: [axis(beta[0]), axis(beta[1]), axis(beta[2])],
+            wheel_axes_body: axes,
             imu_position_body_m: Vector3::from(imu_position_body_m),
         })
     }
