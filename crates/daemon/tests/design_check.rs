@@ -204,3 +204,47 @@ fn bode_writes_svg_and_csv_and_refuses_an_lqr_position_loop() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no separate position loop"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn sim_refuses_gains_for_another_robot_or_kinematics() {
+    let dir = std::env::temp_dir().join(format!("bbr-gains-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gains = dir.join("gains.toml");
+    let ok = Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["gains", "--out"])
+        .arg(&gains)
+        .output()
+        .unwrap();
+    assert!(ok.status.success());
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_bbr"))
+            .args([
+                "sim",
+                "--scenario",
+                "inverse-step",
+                "--duration",
+                "1",
+                "--gains",
+            ])
+            .arg(&gains)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&[]).status.success());
+    let other = run(&["--kinematics", "thesis"]);
+    assert!(!other.status.success());
+    assert!(String::from_utf8_lossy(&other.stderr).contains("designed on the physical kinematics"));
+    let cfg = dir.join("heavier.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/robot.toml"
+    ))
+    .unwrap()
+    .replace("m_b1_kg = 6.2", "m_b1_kg = 8.0");
+    std::fs::write(&cfg, text).unwrap();
+    let heavier = run(&["--config", cfg.to_str().unwrap()]);
+    assert!(!heavier.status.success());
+    assert!(String::from_utf8_lossy(&heavier.stderr).contains("designed for other parameters"));
+    std::fs::remove_dir_all(&dir).ok();
+}

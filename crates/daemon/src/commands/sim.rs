@@ -114,7 +114,12 @@ fn parse_to(text: &str) -> Result<[f64; 2]> {
     Ok([v[0], v[1]])
 }
 
-fn load_gains(path: &PathBuf, hash: &str) -> Result<SMatrix<f64, 3, 10>> {
+fn load_gains(
+    path: &PathBuf,
+    hash: &str,
+    kinematics: bbr_plant::Kinematics,
+    loop_rate_hz: f64,
+) -> Result<SMatrix<f64, 3, 10>> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the gains file {}", path.display()))?;
     let file: GainsFile =
@@ -125,6 +130,22 @@ fn load_gains(path: &PathBuf, hash: &str) -> Result<SMatrix<f64, 3, 10>> {
             path.display(),
             hash,
             file.design.params_hash
+        );
+    }
+    if file.design.kinematics != kinematics {
+        bail!(
+            "{}: the gains were designed on the {} kinematics, this run uses {}",
+            path.display(),
+            file.design.kinematics.name(),
+            kinematics.name()
+        );
+    }
+    if file.design.lqr.loop_rate_hz != loop_rate_hz {
+        bail!(
+            "{}: the gains are for a {} Hz loop, this one runs at {} Hz",
+            path.display(),
+            file.design.lqr.loop_rate_hz,
+            loop_rate_hz
         );
     }
     let k = &file.gains.k_discrete;
@@ -200,7 +221,12 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         SimController::None => ControllerKind::None,
     };
     let lqr_gains = match &args.gains {
-        Some(path) => Some(load_gains(path, &params_hash(loaded.model.params()))?),
+        Some(path) => Some(load_gains(
+            path,
+            &params_hash(loaded.model.params()),
+            loaded.model.kinematics(),
+            loaded.config.lqr.loop_rate_hz,
+        )?),
         None => None,
     };
     let setup = SimSetup {
