@@ -9,6 +9,7 @@
 //! `bbr-plant`), control mathematics (in `bbr-core`) or wire protocols (in
 //! `bbr-io`).
 
+pub mod analyze;
 pub mod commands;
 pub mod config;
 pub mod design;

@@ -1,5 +1,6 @@
 //! The command line: one module per command group.
 
+pub mod analyze;
 pub mod design;
 pub mod gains;
 pub mod model;
@@ -30,6 +31,9 @@ pub enum Command {
     /// Controller design checks and plots.
     #[command(subcommand)]
     Design(design::DesignCommand),
+    /// Robustness of the designed controllers to parameter changes (chapter 6).
+    #[command(subcommand)]
+    Analyze(analyze::AnalyzeCommand),
 }
 
 /// Runs a parsed command line.
@@ -38,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Model(cmd) => model::run(cmd),
         Command::Gains(args) => gains::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Design(cmd) => design::run(&cmd),
+        Command::Analyze(cmd) => analyze::run(&cmd),
         Command::Sim(args) => sim::run(&args),
     }
 }
