@@ -20,10 +20,10 @@
 
 use super::AnalyzeError;
 use crate::design::lqr::{LqrConfig, LqrGains, design as design_lqr};
+use crate::design::plane::{self, Plane};
+use bbr_core::TransferFunction;
 use bbr_core::lti::freq::{FrequencyGrid, margins};
-use bbr_core::lti::ss::ContinuousStateSpace;
 use bbr_core::siso::design::{SisoDesign, SisoSpec, design_siso};
-use bbr_core::{Polynomial, TransferFunction};
 use bbr_plant::torque::decoupling_matrix;
 use bbr_plant::{BallBot, DecoupledPlant, Kinematics, LinearModel, ModelParams};
 use nalgebra::{Complex, DMatrix, Matrix3, SMatrix};
@@ -137,132 +137,27 @@ pub struct PointResult {
     pub alternative: LoopFigures,
 }
 
-/// The coefficients of one vertical plane: ψ̈ = a ψ + b τ, p̈ = c ψ + d τ.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Plane {
-    /// Gravity stiffness \[1/s²\].
-    pub a: f64,
-    /// Tilt per torque \[rad/(s² N m)\].
-    pub b: f64,
-    /// Ball acceleration per tilt \[m/(s² rad)\].
-    pub c: f64,
-    /// Ball acceleration per torque \[m/(s² N m)\].
-    pub d: f64,
+fn numerics(e: impl std::fmt::Display) -> AnalyzeError {
+    AnalyzeError::Numerics(e.to_string())
 }
 
-impl Plane {
-    /// The y plane (ψx, y_S; τx) with the controllers' decoupling `m`.
-    pub fn y(lin: &LinearModel, m: &Matrix3<f64>) -> Self {
-        let bm = lin.b * m;
-        Self {
-            a: lin.a[(7, 2)],
-            b: bm[(7, 0)],
-            c: lin.a[(6, 2)],
-            d: bm[(6, 0)],
-        }
-    }
-
-    /// The x plane (ψy, x_S; τy).
-    pub fn x(lin: &LinearModel, m: &Matrix3<f64>) -> Self {
-        let bm = lin.b * m;
-        Self {
-            a: lin.a[(8, 3)],
-            b: bm[(8, 1)],
-            c: lin.a[(5, 3)],
-            d: bm[(5, 1)],
-        }
-    }
-
-    /// ψ → position: ((d/b) s² + c − d a/b)/s² (Eq. 4.27).
-    fn tilt_to_position(&self) -> Result<TransferFunction, AnalyzeError> {
-        tf(
-            vec![self.d / self.b, 0.0, self.c - self.d * self.a / self.b],
-            vec![1.0, 0.0, 0.0],
-        )
-    }
-}
-
-fn tf(num: Vec<f64>, den: Vec<f64>) -> Result<TransferFunction, AnalyzeError> {
-    TransferFunction::try_new(Polynomial::new(num), Polynomial::new(den))
-        .map_err(|e| AnalyzeError::Numerics(e.to_string()))
-}
-
-/// The y-plane loop of a state feedback broken at τx (check.rs's
-/// `state_feedback_loop`, here with the perturbed plane):
-/// L = [(k_dψ s + k_ψ) b s² + (k_dy s + k_y)(d s² + c b − d a)] / (s² (s² − a)).
-pub fn state_feedback_loop(
+fn state_feedback_loop(
     p: Plane,
     k: &SMatrix<f64, 3, 10>,
 ) -> Result<TransferFunction, AnalyzeError> {
-    let (k_y, k_psi, k_dy, k_dpsi) = (k[(0, 1)], k[(0, 2)], k[(0, 6)], k[(0, 7)]);
-    let tilt = Polynomial::new(vec![k_dpsi * p.b, k_psi * p.b, 0.0, 0.0]);
-    let pos = Polynomial::new(vec![k_dy, k_y]).mul(&Polynomial::new(vec![
-        p.d,
-        0.0,
-        p.c * p.b - p.d * p.a,
-    ]));
-    tf(
-        tilt.add(&pos).coeffs().to_vec(),
-        vec![1.0, 0.0, -p.a, 0.0, 0.0],
-    )
+    plane::state_feedback_loop(p, k).map_err(numerics)
 }
 
-/// The thesis's per-coordinate PD loop of the pitch (Sec. 4.3.4):
-/// L = (k_ψ + k_dψ s) b/(s² − a).
-pub fn pitch_pd_loop(p: Plane, k: &SMatrix<f64, 3, 10>) -> Result<TransferFunction, AnalyzeError> {
-    tf(vec![k[(0, 7)] * p.b, k[(0, 2)] * p.b], vec![1.0, 0.0, -p.a])
+fn pitch_pd_loop(p: Plane, k: &SMatrix<f64, 3, 10>) -> Result<TransferFunction, AnalyzeError> {
+    plane::pitch_pd_loop(p, k).map_err(numerics)
 }
 
-/// The state matrix of one plane's SISO cascade: plant (p, ψ, ṗ, ψ̇), the
-/// tilt controller on e = ψ_ref − ψ, the position controller on −p giving
-/// ψ_ref (as `bbr_core::control::SisoLaw` closes them).
-pub fn cascade_matrix(
+fn cascade_matrix(
     p: Plane,
     tilt: &TransferFunction,
     position: &TransferFunction,
 ) -> Result<DMatrix<f64>, AnalyzeError> {
-    let ss = |t: &TransferFunction| {
-        ContinuousStateSpace::from_tf(t).map_err(|e| AnalyzeError::Numerics(e.to_string()))
-    };
-    let (kt, kp) = (ss(tilt)?, ss(position)?);
-    let (nt, np) = (kt.order(), kp.order());
-    let n = 4 + nt + np;
-    let (it, ip) = (4, 4 + nt);
-    // e = E·z, τ = T·z.
-    let mut e = nalgebra::DVector::<f64>::zeros(n);
-    for j in 0..np {
-        e[ip + j] = kp.c[j];
-    }
-    e[0] = -kp.d;
-    e[1] -= 1.0;
-    let mut tau = &e * kt.d;
-    for j in 0..nt {
-        tau[it + j] += kt.c[j];
-    }
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    a[(0, 2)] = 1.0;
-    a[(1, 3)] = 1.0;
-    for j in 0..n {
-        a[(2, j)] = p.d * tau[j];
-        a[(3, j)] = p.b * tau[j];
-    }
-    a[(2, 1)] += p.c;
-    a[(3, 1)] += p.a;
-    for i in 0..nt {
-        for j in 0..nt {
-            a[(it + i, it + j)] += kt.a[(i, j)];
-        }
-        for j in 0..n {
-            a[(it + i, j)] += kt.b[i] * e[j];
-        }
-    }
-    for i in 0..np {
-        for j in 0..np {
-            a[(ip + i, ip + j)] += kp.a[(i, j)];
-        }
-        a[(ip + i, 0)] -= kp.b[i];
-    }
-    Ok(a)
+    Ok(plane::cascade(p, tilt, position).map_err(numerics)?.a)
 }
 
 fn slowest(poles: impl IntoIterator<Item = Complex<f64>>) -> Complex<f64> {
@@ -346,7 +241,7 @@ pub fn evaluate(
             let pitch_loop = plants.pitch.series(&k_pitch);
             // τx = −K_ψx (ψx + K_pos G_yψ ψx): L = K_ψx P_ψx (1 + K_pos G_yψ).
             let outer = pos
-                .series(&y.tilt_to_position()?)
+                .series(&y.tilt_to_position().map_err(numerics)?)
                 .parallel(&TransferFunction::gain(1.0));
             let input_loop = pitch_loop.series(&outer);
             PointResult {

@@ -22,7 +22,7 @@
 
 use super::linear_sim::{Sampled, settling_time_s};
 use super::lqr::{LqrConfig, LqrGains, design as design_lqr};
-use bbr_core::lti::ss::ContinuousStateSpace;
+use super::plane::{Cascade, Plane, cascade, pitch_pd_loop, state_feedback_loop};
 use bbr_core::siso::design::{
     Requirements, SisoDesign, SisoPlants, SisoSpec, analyze_loop, design_siso,
 };
@@ -225,47 +225,6 @@ fn tf(num: Vec<f64>, den: Vec<f64>) -> Result<TransferFunction, CheckError> {
     )?)
 }
 
-/// The coefficients of one vertical plane: ψ̈ = a ψ + b τ, p̈ = c ψ + d τ.
-#[derive(Debug, Clone, Copy)]
-struct Plane {
-    a: f64,
-    b: f64,
-    c: f64,
-    d: f64,
-}
-
-/// The y plane (ψx, y_S; τx) of a linear model.
-fn y_plane(lin: &LinearModel, m: &Matrix3<f64>) -> Plane {
-    let bm = lin.b * m;
-    Plane {
-        a: lin.a[(7, 2)],
-        b: bm[(7, 0)],
-        c: lin.a[(6, 2)],
-        d: bm[(6, 0)],
-    }
-}
-
-/// The y-plane loop of a state feedback broken at τx:
-/// L = [(k_dψ s + k_ψ) b s² + (k_dy s + k_y)(d s² + c b − d a)] / (s² (s² − a)).
-fn state_feedback_loop(p: Plane, k: &SMatrix<f64, 3, 10>) -> Result<TransferFunction, CheckError> {
-    let (k_y, k_psi, k_dy, k_dpsi) = (k[(0, 1)], k[(0, 2)], k[(0, 6)], k[(0, 7)]);
-    let tilt = Polynomial::new(vec![k_dpsi * p.b, k_psi * p.b, 0.0, 0.0]);
-    let pos = Polynomial::new(vec![k_dy, k_y]).mul(&Polynomial::new(vec![
-        p.d,
-        0.0,
-        p.c * p.b - p.d * p.a,
-    ]));
-    Ok(TransferFunction::try_new(
-        tilt.add(&pos),
-        Polynomial::new(vec![1.0, 0.0, -p.a, 0.0, 0.0]),
-    )?)
-}
-
-/// The thesis's per-coordinate PD loop of the pitch (Sec. 4.3.4): L = (k_ψ + k_dψ s) b/(s² − a).
-fn pitch_pd_loop(p: Plane, k: &SMatrix<f64, 3, 10>) -> Result<TransferFunction, CheckError> {
-    tf(vec![k[(0, 7)] * p.b, k[(0, 2)] * p.b], vec![1.0, 0.0, -p.a])
-}
-
 /// The yaw loop of a state feedback: L = (k_ψz + k_dψz s) g / s².
 fn yaw_feedback_loop(
     lin: &LinearModel,
@@ -363,7 +322,7 @@ pub fn check_lqr(model: &BallBot, config: &LqrConfig) -> Result<(Report, LqrGain
     let lin = LinearModel::upright(model)?;
     let p = model.params();
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
-    let plane = y_plane(&lin, &m);
+    let plane = Plane::y(&lin, &m);
     let att = Requirements::attitude();
     let mut rows = loop_rows(
         "LQR, loop at the pitch input",
@@ -468,7 +427,7 @@ pub fn lqr_loop(
     let p = model.params();
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
     Ok(match which {
-        LoopName::Pitch => Some(state_feedback_loop(y_plane(&lin, &m), &gains.k_decoupled)?),
+        LoopName::Pitch => Some(state_feedback_loop(Plane::y(&lin, &m), &gains.k_decoupled)?),
         LoopName::Yaw => Some(yaw_feedback_loop(&lin, &gains.k_decoupled, &m)?),
         LoopName::Position => None,
     })
@@ -499,67 +458,6 @@ pub fn siso_plants(model: &BallBot) -> Result<SisoPlants, CheckError> {
     })
 }
 
-/// A closed loop ż = A z + b_w w with the torque τ = c·z + d w.
-struct Cascade {
-    a: DMatrix<f64>,
-    b_w: DVector<f64>,
-    tau: DVector<f64>,
-    tau_w: f64,
-}
-
-/// The linear x-plane cascade of the SISO design: plant (x_S, ψy, ẋ_S, ψ̇y),
-/// roll controller K_ψy on ψ_ref − (ψy + w), position controller K_xS on
-/// −x_S giving ψ_ref.
-fn siso_cascade(plane: Plane, design: &SisoDesign) -> Result<Cascade, CheckError> {
-    let kr = ContinuousStateSpace::from_tf(&design.roll.transfer_function())?;
-    let kx = ContinuousStateSpace::from_tf(&design.position_controller)?;
-    let (nr, nx) = (kr.order(), kx.order());
-    let n = 4 + nr + nx;
-    let (ir, ix) = (4, 4 + nr);
-    // ψ_ref = C_x ξ_x + D_x (−x);  e = ψ_ref − ψ − w;  τ = C_r ξ_r + D_r e.
-    // Row vectors over the full state: e = E·z − w, τ = T·z − D_r w.
-    let mut e = DVector::<f64>::zeros(n);
-    for j in 0..nx {
-        e[ix + j] = kx.c[j];
-    }
-    e[0] = -kx.d;
-    e[1] -= 1.0;
-    let mut tau = &e * kr.d;
-    for j in 0..nr {
-        tau[ir + j] += kr.c[j];
-    }
-    let tau_w = -kr.d;
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    let mut b_w = DVector::<f64>::zeros(n);
-    a[(0, 2)] = 1.0;
-    a[(1, 3)] = 1.0;
-    // ẍ = c ψ + d τ, ψ̈ = a ψ + b τ (x plane: the roll ψy drives x_S).
-    for j in 0..n {
-        a[(2, j)] = plane.d * tau[j];
-        a[(3, j)] = plane.b * tau[j];
-    }
-    a[(2, 1)] += plane.c;
-    a[(3, 1)] += plane.a;
-    b_w[2] = plane.d * tau_w;
-    b_w[3] = plane.b * tau_w;
-    for i in 0..nr {
-        for j in 0..nr {
-            a[(ir + i, ir + j)] += kr.a[(i, j)];
-        }
-        for j in 0..n {
-            a[(ir + i, j)] += kr.b[i] * e[j];
-        }
-        b_w[ir + i] -= kr.b[i];
-    }
-    for i in 0..nx {
-        for j in 0..nx {
-            a[(ix + i, ix + j)] += kx.a[(i, j)];
-        }
-        a[(ix + i, 0)] -= kx.b[i];
-    }
-    Ok(Cascade { a, b_w, tau, tau_w })
-}
-
 /// The SISO controllers' requirement table.
 pub fn check_siso(model: &BallBot, spec: &SisoSpec) -> Result<(Report, SisoDesign), CheckError> {
     let plants = siso_plants(model)?;
@@ -576,14 +474,12 @@ pub fn check_siso(model: &BallBot, spec: &SisoSpec) -> Result<(Report, SisoDesig
     let lin = LinearModel::upright(model)?;
     let p = model.params();
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
-    let bm = lin.b * m;
-    let plane = Plane {
-        a: lin.a[(8, 3)],
-        b: bm[(8, 1)],
-        c: lin.a[(5, 3)],
-        d: bm[(5, 1)],
-    };
-    let Cascade { a, b_w, tau, tau_w } = siso_cascade(plane, &design)?;
+    let plane = Plane::x(&lin, &m);
+    let Cascade { a, b_w, tau, tau_w } = cascade(
+        plane,
+        &design.roll.transfer_function(),
+        &design.position_controller,
+    )?;
     let wheel_per_tau_y = m.column(1).amax();
     let sim = Sampled::new(&a, &b_w, DT_S)?;
     let mut z0 = DVector::zeros(a.nrows());

@@ -6,3 +6,4 @@ pub mod check;
 pub mod gains_file;
 pub mod linear_sim;
 pub mod lqr;
+pub mod plane;
