@@ -32,6 +32,7 @@ pub mod decoder;
 pub mod error;
 pub mod link;
 pub mod odrive;
+pub mod odrive_peer;
 pub mod protocol;
 pub mod serial;
 pub mod spsc;

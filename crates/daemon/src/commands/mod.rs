@@ -4,7 +4,9 @@ pub mod analyze;
 pub mod design;
 pub mod gains;
 pub mod model;
+pub mod run;
 pub mod sim;
+pub mod virtual_robot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -34,6 +36,10 @@ pub enum Command {
     /// Robustness of the designed controllers to parameter changes (chapter 6).
     #[command(subcommand)]
     Analyze(analyze::AnalyzeCommand),
+    /// Runs the control loop over the robot's serial lines in real time (a minimal daemon).
+    Run(Box<run::RunArgs>),
+    /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
+    VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
 }
 
 /// Runs a parsed command line.
@@ -44,5 +50,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Design(cmd) => design::run(&cmd),
         Command::Analyze(cmd) => analyze::run(&cmd),
         Command::Sim(args) => sim::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::VirtualRobot(args) => virtual_robot::run(&args),
     }
 }

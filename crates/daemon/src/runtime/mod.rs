@@ -8,3 +8,4 @@ pub mod control_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
+pub mod serial_link;

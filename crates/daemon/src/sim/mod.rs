@@ -9,3 +9,4 @@ pub mod run;
 pub mod scenario;
 pub mod spectrum;
 pub mod summary;
+pub mod virtual_robot;

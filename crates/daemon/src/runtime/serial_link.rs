@@ -1,0 +1,380 @@
+//! The robot over its serial lines, as the loop sees it: a [`RobotLink`]
+//! on `bbr-io`'s IMU and motor links (or anything implementing their
+//! traits).
+//!
+//! Per tick, [`SerialLink::sense`] drains the IMU samples that arrived since
+//! the last tick into a buffer allocated at start and takes the newest motor
+//! feedback; [`SerialLink::actuate`] hands the torque command to the motor
+//! thread. Neither allocates, locks nor blocks (the `bbr-io` traits promise
+//! the same). A tick without a new IMU sample repeats the last one and
+//! counts it.
+
+use super::frame::{MAX_GYRO_SAMPLES, SensorFrame};
+use super::link::RobotLink;
+use bbr_io::{
+    ImuReading, ImuSource, LinkHealth, MotorFeedbackSource, MotorSink, SendError, TorqueCommand,
+};
+use nalgebra::Vector3;
+use std::time::Instant;
+
+/// What the link counted since it started (the links' own counters are in
+/// their [`LinkHealth`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SerialLinkStats {
+    /// Calls of `sense`.
+    pub ticks: u64,
+    /// IMU samples handed to the loop.
+    pub imu_samples: u64,
+    /// Ticks with no new IMU sample (the last one was repeated).
+    pub ticks_without_imu: u64,
+    /// Ticks with more than one new IMU sample (the loop had fallen behind
+    /// the IMU, or the samples came in a burst).
+    pub ticks_with_several_imu: u64,
+    /// Ticks before the first IMU sample (the frame was the default one).
+    pub ticks_before_imu: u64,
+    /// Ticks whose motor feedback was the same reading as the tick before.
+    pub ticks_with_stale_feedback: u64,
+    /// Ticks before the first motor feedback (wheel angles were zero).
+    pub ticks_before_feedback: u64,
+    /// Commands sent.
+    pub commands_sent: u64,
+    /// Commands refused: a torque was not finite (not sent).
+    pub commands_not_finite: u64,
+    /// Commands lost: the motor thread had stopped.
+    pub commands_disconnected: u64,
+    /// Ticks whose motor feedback carried a wheel or board fault.
+    pub ticks_with_motor_faults: u64,
+    /// The last non-zero fault bits seen: per wheel, and the board's.
+    pub last_motor_faults: ([u32; 3], u32),
+}
+
+/// The loop's [`RobotLink`] over an IMU source and a motor link.
+pub struct SerialLink<I, M> {
+    imu: I,
+    motors: M,
+    start: Instant,
+    buf: [ImuReading; MAX_GYRO_SAMPLES],
+    last_gyro: Vector3<f64>,
+    last_accel: Vector3<f64>,
+    have_imu: bool,
+    newest_sample_at: Option<Instant>,
+    newest_drained: usize,
+    last_feedback_seq: Option<(u16, Instant)>,
+    wheel_angle_rad: Vector3<f64>,
+    rad_per_count: Option<f64>,
+    enable: [bool; 3],
+    stats: SerialLinkStats,
+}
+
+impl<I, M> SerialLink<I, M>
+where
+    I: ImuSource,
+    M: MotorFeedbackSource + MotorSink,
+{
+    /// A link over `imu` and `motors`; frame times count from `start`.
+    /// `counts_per_rev` (the encoders' counts per wheel turn, where the
+    /// backend has counts) only fills [`SensorFrame::encoder_counts`].
+    pub fn new(imu: I, motors: M, start: Instant, counts_per_rev: Option<f64>) -> Self {
+        Self {
+            imu,
+            motors,
+            start,
+            buf: [ImuReading::default(); MAX_GYRO_SAMPLES],
+            last_gyro: Vector3::zeros(),
+            last_accel: SensorFrame::default().accel_m_s2,
+            have_imu: false,
+            newest_sample_at: None,
+            newest_drained: 0,
+            last_feedback_seq: None,
+            wheel_angle_rad: Vector3::zeros(),
+            rad_per_count: counts_per_rev
+                .filter(|c| c.is_finite() && *c > 0.0)
+                .map(|c| std::f64::consts::TAU / c),
+            enable: [true; 3],
+            stats: SerialLinkStats::default(),
+        }
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> SerialLinkStats {
+        self.stats
+    }
+
+    /// When the newest IMU sample of the last `sense` was received (`None`
+    /// when that tick had none): for keeping the loop's phase to the IMU.
+    pub fn newest_sample_at(&self) -> Option<Instant> {
+        self.newest_sample_at
+    }
+
+    /// How many IMU samples the last `sense` drained (at most
+    /// [`MAX_GYRO_SAMPLES`]).
+    pub fn samples_last_tick(&self) -> usize {
+        self.newest_drained
+    }
+
+    /// The IMU link's health at `now`.
+    pub fn imu_health(&self, now: Instant) -> LinkHealth {
+        self.imu.health(now)
+    }
+
+    /// The motor link's health at `now`.
+    pub fn motor_health(&self, now: Instant) -> LinkHealth {
+        self.motors.health(now)
+    }
+
+    /// Which motors the next commands power (default: all three).
+    pub fn set_enabled(&mut self, enable: [bool; 3]) {
+        self.enable = enable;
+    }
+
+    /// Sends "all motors off" now.
+    pub fn release(&mut self) -> Result<(), SendError> {
+        self.enable = [false; 3];
+        self.motors.send(&TorqueCommand::OFF)
+    }
+
+    /// The IMU source and the motor link back.
+    pub fn into_parts(self) -> (I, M) {
+        (self.imu, self.motors)
+    }
+
+    fn read_imu(&mut self, frame: &mut SensorFrame) {
+        let n = self.imu.drain(&mut self.buf);
+        self.newest_drained = n;
+        if n == 0 {
+            self.newest_sample_at = None;
+            if self.have_imu {
+                self.stats.ticks_without_imu += 1;
+            } else {
+                self.stats.ticks_before_imu += 1;
+            }
+            frame.gyro_rad_s[0] = self.last_gyro;
+            frame.gyro_count = 1;
+            frame.accel_m_s2 = self.last_accel;
+            return;
+        }
+        if n > 1 {
+            self.stats.ticks_with_several_imu += 1;
+        }
+        // The buffer holds MAX_GYRO_SAMPLES: more than that were discarded
+        // by the IMU link, oldest first, and counted as its overruns.
+        let used = &self.buf[..n];
+        for (slot, r) in frame.gyro_rad_s.iter_mut().zip(used) {
+            let g = r.sample.gyro_rad_s;
+            *slot = Vector3::new(f64::from(g[0]), f64::from(g[1]), f64::from(g[2]));
+        }
+        frame.gyro_count = used.len();
+        self.stats.imu_samples += used.len() as u64;
+        let newest = &self.buf[n - 1];
+        let a = newest.sample.accel_m_s2;
+        self.last_accel = Vector3::new(f64::from(a[0]), f64::from(a[1]), f64::from(a[2]));
+        self.last_gyro = frame.gyro_rad_s[used.len() - 1];
+        frame.accel_m_s2 = self.last_accel;
+        self.newest_sample_at = Some(newest.received_at);
+        self.have_imu = true;
+    }
+
+    fn read_motors(&mut self, frame: &mut SensorFrame) {
+        match self.motors.latest() {
+            None => self.stats.ticks_before_feedback += 1,
+            Some(r) => {
+                let id = (r.seq, r.received_at);
+                if self.last_feedback_seq == Some(id) {
+                    self.stats.ticks_with_stale_feedback += 1;
+                }
+                self.last_feedback_seq = Some(id);
+                self.wheel_angle_rad = Vector3::from(r.wheel_angle_rad);
+                if r.wheel_faults.iter().any(|&f| f != 0) || r.board_faults != 0 {
+                    self.stats.ticks_with_motor_faults += 1;
+                    self.stats.last_motor_faults = (r.wheel_faults, r.board_faults);
+                }
+            }
+        }
+        frame.wheel_angle_rad = self.wheel_angle_rad;
+        if let Some(k) = self.rad_per_count {
+            frame.encoder_counts = [0, 1, 2].map(|i| (self.wheel_angle_rad[i] / k).round() as i64);
+        }
+    }
+}
+
+impl<I, M> RobotLink for SerialLink<I, M>
+where
+    I: ImuSource,
+    M: MotorFeedbackSource + MotorSink,
+{
+    fn sense(&mut self) -> SensorFrame {
+        let now = Instant::now();
+        self.stats.ticks += 1;
+        let mut frame = SensorFrame {
+            t_ns: u64::try_from(now.saturating_duration_since(self.start).as_nanos())
+                .unwrap_or(u64::MAX),
+            truth: None,
+            ..SensorFrame::default()
+        };
+        self.read_imu(&mut frame);
+        self.read_motors(&mut frame);
+        frame
+    }
+
+    fn actuate(&mut self, wheel_nm: &Vector3<f64>) {
+        let cmd = TorqueCommand {
+            torque_nm: [wheel_nm[0] as f32, wheel_nm[1] as f32, wheel_nm[2] as f32],
+            enable: self.enable,
+        };
+        match self.motors.send(&cmd) {
+            Ok(()) => self.stats.commands_sent += 1,
+            Err(SendError::NotFinite { .. }) => self.stats.commands_not_finite += 1,
+            Err(SendError::Disconnected) => self.stats.commands_disconnected += 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bbr_io::protocol::ImuSample;
+    use bbr_io::{LinkMonitor, MotorReading};
+    use std::collections::VecDeque;
+
+    #[derive(Default)]
+    struct FakeImu {
+        queue: VecDeque<ImuReading>,
+    }
+
+    impl LinkMonitor for FakeImu {
+        fn health(&self, _: Instant) -> LinkHealth {
+            LinkHealth {
+                fault: None,
+                counters: Default::default(),
+                last_frame_at: None,
+                device_status: None,
+            }
+        }
+    }
+
+    impl ImuSource for FakeImu {
+        fn drain(&mut self, out: &mut [ImuReading]) -> usize {
+            while self.queue.len() > out.len() {
+                self.queue.pop_front();
+            }
+            let n = self.queue.len();
+            for (slot, r) in out.iter_mut().zip(self.queue.drain(..)) {
+                *slot = r;
+            }
+            n
+        }
+    }
+
+    #[derive(Default)]
+    struct FakeMotors {
+        reading: Option<MotorReading>,
+        sent: Vec<TorqueCommand>,
+    }
+
+    impl LinkMonitor for FakeMotors {
+        fn health(&self, now: Instant) -> LinkHealth {
+            FakeImu::default().health(now)
+        }
+    }
+
+    impl MotorFeedbackSource for FakeMotors {
+        fn latest(&mut self) -> Option<MotorReading> {
+            self.reading
+        }
+    }
+
+    impl MotorSink for FakeMotors {
+        fn send(&mut self, cmd: &TorqueCommand) -> Result<(), SendError> {
+            if let Some(i) = cmd.torque_nm.iter().position(|t| !t.is_finite()) {
+                return Err(SendError::NotFinite { wheel: i + 1 });
+            }
+            self.sent.push(*cmd);
+            Ok(())
+        }
+    }
+
+    fn sample(g: f32, a: f32) -> ImuReading {
+        ImuReading {
+            sample: ImuSample {
+                gyro_rad_s: [g, -g, 0.0],
+                accel_m_s2: [a, 0.0, 9.81],
+                temperature_c: 25.0,
+                averaged: 4,
+            },
+            ..ImuReading::default()
+        }
+    }
+
+    #[test]
+    fn drains_repeats_and_counts() {
+        let start = Instant::now();
+        let mut link = SerialLink::new(
+            FakeImu::default(),
+            FakeMotors::default(),
+            start,
+            Some(4096.0),
+        );
+        // Nothing yet: the default frame.
+        let f = link.sense();
+        assert_eq!(f.gyro_count, 1);
+        assert_eq!(f.truth, None);
+        assert_eq!(link.stats().ticks_before_imu, 1);
+        assert_eq!(link.stats().ticks_before_feedback, 1);
+
+        link.imu.queue.extend([sample(0.1, 1.0), sample(0.2, 2.0)]);
+        link.motors.reading = Some(MotorReading {
+            wheel_angle_rad: [std::f64::consts::PI, 0.0, -1.0],
+            ..MotorReading::default()
+        });
+        let f = link.sense();
+        assert_eq!(f.gyro_count, 2);
+        assert!((f.gyro_rad_s[0][0] - 0.1).abs() < 1e-6);
+        assert!((f.gyro_rad_s[1][1] + 0.2).abs() < 1e-6);
+        assert!((f.accel_m_s2[0] - 2.0).abs() < 1e-6);
+        assert_eq!(f.wheel_angle_rad[0], std::f64::consts::PI);
+        assert_eq!(f.encoder_counts[0], 2048);
+        assert!(link.newest_sample_at().is_some());
+
+        // No new sample: the last one again, counted.
+        let f = link.sense();
+        assert_eq!(f.gyro_count, 1);
+        assert!((f.gyro_rad_s[0][0] - 0.2).abs() < 1e-6);
+        assert!((f.accel_m_s2[0] - 2.0).abs() < 1e-6);
+        assert_eq!(link.newest_sample_at(), None);
+        let s = link.stats();
+        assert_eq!(
+            (
+                s.ticks,
+                s.imu_samples,
+                s.ticks_without_imu,
+                s.ticks_with_several_imu
+            ),
+            (3, 2, 1, 1)
+        );
+        assert_eq!(s.ticks_with_stale_feedback, 1);
+
+        // More than a frame holds: the newest are kept.
+        link.imu
+            .queue
+            .extend((0..40).map(|k| sample(k as f32, 0.0)));
+        let f = link.sense();
+        assert_eq!(f.gyro_count, MAX_GYRO_SAMPLES);
+        assert_eq!(f.gyro_latest()[0], 39.0);
+        assert_eq!(f.gyro_samples()[0][0], 8.0);
+
+        link.actuate(&Vector3::new(0.5, -0.25, 1.0));
+        link.actuate(&Vector3::new(f64::NAN, 0.0, 0.0));
+        link.release().unwrap();
+        let (_, motors) = link.into_parts();
+        assert_eq!(
+            motors.sent,
+            [
+                TorqueCommand {
+                    torque_nm: [0.5, -0.25, 1.0],
+                    enable: [true; 3]
+                },
+                TorqueCommand::OFF
+            ]
+        );
+    }
+}
