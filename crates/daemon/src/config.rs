@@ -29,6 +29,10 @@ pub struct Config {
     /// `[reference]`: the reference generator's limits.
     #[serde(default)]
     pub reference: ReferenceConfig,
+    /// `[serial]`: the robot's serial links (`bbr run`), as `bbr_io::IoConfig`
+    /// (`[serial.imu]`, `[serial.motors]`); absent in simulation.
+    #[serde(default)]
+    pub serial: Option<bbr_io::config::IoConfig>,
 }
 
 /// The `[reference]` section: the 4th-order reference generator's limits
@@ -119,6 +123,14 @@ pub enum LoadError {
         /// The field and the rule.
         error: crate::design::lqr::LqrConfigError,
     },
+    /// A value of the `[serial]` section breaks a rule.
+    #[error("{origin}: serial.{error}")]
+    InvalidSerial {
+        /// The file.
+        origin: String,
+        /// The field (below `serial.`) and the rule.
+        error: bbr_io::error::ConfigError,
+    },
     /// A value breaks a rule.
     #[error("{origin}: {error}")]
     Invalid {
@@ -158,6 +170,14 @@ impl Config {
             origin: origin.to_string(),
             error,
         })?;
+        if let Some(serial) = &config.serial {
+            serial
+                .validate()
+                .map_err(|error| LoadError::InvalidSerial {
+                    origin: origin.to_string(),
+                    error,
+                })?;
+        }
         config
             .lqr
             .validate()

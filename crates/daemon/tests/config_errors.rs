@@ -134,3 +134,59 @@ fn a_wrong_kinematics_is_refused() {
     let msg = message(&SHIPPED.replace("kinematics = \"physical\"", "kinematics = \"magic\""));
     assert!(msg.contains("unknown variant `magic`"), "{msg}");
 }
+
+const SERIAL: &str = r#"
+[serial.imu]
+timeout_ms = 50
+port = { path = "/no/such/imu", baud = 460800 }
+
+[serial.motors.board]
+timeout_ms = 50
+counts_per_rev = 56463
+port = { path = "/no/such/motors", baud = 460800 }
+"#;
+
+#[test]
+fn a_serial_section_is_read_and_checked() {
+    let c = Config::from_toml(&format!("{SHIPPED}\n{SERIAL}"), "robot.toml").unwrap();
+    let serial = c.serial.expect("the [serial] section");
+    assert_eq!(serial.imu.port.path, "/no/such/imu");
+    let bad = format!(
+        "{SHIPPED}\n{}",
+        SERIAL.replace(
+            "baud = 460800 }\n\n[serial.motors",
+            "baud = 0 }\n\n[serial.motors"
+        )
+    );
+    let msg = message(&bad);
+    assert!(
+        msg.starts_with("robot.toml: serial.") && msg.contains("imu.port.baud"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn bbr_run_names_a_missing_port_from_the_config_and_needs_ports() {
+    let dir = std::env::temp_dir().join(format!("bbr-serial-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("robot.toml");
+    std::fs::write(&path, format!("{SHIPPED}\n{SERIAL}")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["run", "--duration", "1", "--config"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("the IMU port /no/such/imu does not exist"),
+        "{err}"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["run", "--duration", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no serial ports"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -90,12 +90,13 @@ pub enum MotorDriver {
 pub struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// The IMU board's serial port, e.g. /dev/ttyUSB0.
-    #[arg(long)]
-    imu: String,
+    /// The IMU board's serial port, e.g. /dev/ttyUSB0 (default: the config's
+    /// `[serial]` section; with --imu, --motors is needed too).
+    #[arg(long, requires = "motors")]
+    imu: Option<String>,
     /// The motor drivers' serial port(s): the motor board's, or the ODrives'
     /// (comma-separated or repeated).
-    #[arg(long, required = true, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', requires = "imu")]
     motors: Vec<String>,
     /// The motor drivers.
     #[arg(long, value_enum, default_value = "board")]
@@ -429,7 +430,12 @@ fn motors_config(args: &RunArgs, counts_per_rev: u32) -> Result<MotorsConfig> {
 
 /// Waits until the IMU has sent a sample after an empty drain (a fresh one,
 /// not a backlog) and the motors a reading; returns the sample's arrival.
-fn wait_for_data(imu: &mut ImuLink, motors: &mut MotorLink, args: &RunArgs) -> Result<Instant> {
+fn wait_for_data(
+    imu: &mut ImuLink,
+    motors: &mut MotorLink,
+    args: &RunArgs,
+    imu_path: &str,
+) -> Result<Instant> {
     let start = Instant::now();
     let mut buf = [ImuReading::default(); 16];
     let mut drained_empty = false;
@@ -452,7 +458,7 @@ fn wait_for_data(imu: &mut ImuLink, motors: &mut MotorLink, args: &RunArgs) -> R
             }
             bail!(
                 "no IMU sample on {} within {} s",
-                args.imu,
+                imu_path,
                 START_TIMEOUT.as_secs()
             );
         }
@@ -538,10 +544,6 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             args.link_timeout_ms
         );
     }
-    check_port("IMU", &args.imu)?;
-    for p in &args.motors {
-        check_port("motor", p)?;
-    }
     let loaded = args.model.load()?;
     let profile = SensorProfile::thesis();
     let choices = LoopChoices {
@@ -560,27 +562,41 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let rate_hz = lqr.loop_rate_hz;
     let period = Duration::from_nanos((1e9 / rate_hz).round() as u64);
 
-    let counts_per_rev = args
-        .counts_per_rev
-        .unwrap_or_else(|| board_counts_per_rev(&profile));
-    let motors_cfg = motors_config(args, counts_per_rev)?;
-    let imu_cfg = ImuConfig {
-        port: SerialPortConfig::new(&args.imu, args.baud),
-        timeout_ms: args.link_timeout_ms,
-        late_ms: Some(LINK_LATE_MS),
-        queue_len: 64,
+    let (imu_cfg, motors_cfg) = match (&args.imu, &loaded.config.serial) {
+        (Some(imu), _) => {
+            let counts_per_rev = args
+                .counts_per_rev
+                .unwrap_or_else(|| board_counts_per_rev(&profile));
+            let imu_cfg = ImuConfig {
+                port: SerialPortConfig::new(imu, args.baud),
+                timeout_ms: args.link_timeout_ms,
+                late_ms: Some(LINK_LATE_MS),
+                queue_len: 64,
+            };
+            (imu_cfg, motors_config(args, counts_per_rev)?)
+        }
+        (None, Some(serial)) => (serial.imu.clone(), serial.motors.clone()),
+        (None, None) => {
+            bail!("no serial ports: give --imu and --motors, or a [serial] section in the config")
+        }
     };
+    check_port("IMU", &imu_cfg.port.path)?;
+    let (motor_paths, counts_per_rev): (Vec<&str>, Option<u32>) = match &motors_cfg {
+        MotorsConfig::Board(b) => (vec![b.port.path.as_str()], Some(b.counts_per_rev)),
+        MotorsConfig::Odrive(o) => (o.ports.iter().map(|p| p.path.as_str()).collect(), None),
+    };
+    for p in motor_paths {
+        check_port("motor", p)?;
+    }
     // Before the serial threads start: they inherit the policy.
     apply_realtime_priority("bbr run", args.realtime_priority)?;
     let mut imu = ImuLink::start(&imu_cfg).context("the IMU link")?;
     let mut motors = MotorLink::start(&motors_cfg).context("the motor link")?;
 
     let stop = stop_on_signals()?;
-    let first_sample_at = wait_for_data(&mut imu, &mut motors, args)?;
-    let counts = match args.motor_driver {
-        MotorDriver::Board => Some(f64::from(counts_per_rev)),
-        MotorDriver::Odrive => None,
-    };
+    let imu_path = imu_cfg.port.path.clone();
+    let first_sample_at = wait_for_data(&mut imu, &mut motors, args, &imu_path)?;
+    let counts = counts_per_rev.map(f64::from);
     let mut link = SerialLink::new(imu, motors, Instant::now(), counts);
 
     let end_ticks = args.duration.map(|d| (d * rate_hz).round() as u64);
@@ -630,7 +646,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
         if let Some(f) = link.imu_health(woke).fault {
             let t = woke.saturating_duration_since(started).as_secs_f64();
-            break Stop::Fault(format!("IMU link on {} at {t:.2} s: {f}", args.imu));
+            break Stop::Fault(format!("IMU link on {imu_path} at {t:.2} s: {f}"));
         }
         if let Some(f) = link.motor_health(woke).fault {
             let t = woke.saturating_duration_since(started).as_secs_f64();
@@ -678,7 +694,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         controller: choices.controller.name(),
         estimator: choices.estimator.name(),
         motor_driver: args.motor_driver,
-        imu_port: args.imu.clone(),
+        imu_port: imu_path.clone(),
         motor_ports: args.motors.clone(),
         stopped_by,
         duration_s,
