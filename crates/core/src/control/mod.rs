@@ -6,6 +6,7 @@
 
 pub mod allocate;
 pub mod lqr;
+pub mod qp_allocate;
 pub mod siso;
 
 pub use allocate::{Allocation, AllocationMethod};

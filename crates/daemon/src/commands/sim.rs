@@ -12,6 +12,8 @@ use crate::sim::run::{SimSetup, run as run_sim};
 use crate::sim::scenario::{Scenario, ScenarioKind};
 use crate::sim::summary::Summary;
 use anyhow::{Context, Result, bail};
+use bbr_core::control::AllocationMethod;
+use bbr_core::control::qp_allocate::DEFAULT_YAW_WEIGHT;
 use bbr_plant::sensors::profile::SensorProfile;
 use clap::{Args, ValueEnum};
 use nalgebra::SMatrix;
@@ -46,6 +48,15 @@ pub enum SimNoise {
     Off,
     /// The thesis's gyro noise and vibrations (Fig. 5.6, 5.9).
     Thesis,
+}
+
+/// The torque allocation on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimAllocation {
+    /// Each wheel torque clipped to the limit on its own.
+    Clip,
+    /// The saturation-aware QP (yaw weight `--yaw-weight`).
+    Qp,
 }
 
 /// `bbr sim` arguments.
@@ -95,6 +106,13 @@ pub struct SimArgs {
     /// Without the LQR's reference-acceleration feedforward (the thesis's LQR).
     #[arg(long)]
     no_feedforward: bool,
+    /// How wheel torques beyond the motors' limit are handled.
+    #[arg(long, value_enum, default_value = "clip")]
+    allocation: SimAllocation,
+    /// The QP allocator's yaw weight relative to the tilt channels' (default
+    /// 1e-4: tilt first, yaw given up first; 1: plain least squares).
+    #[arg(long)]
+    yaw_weight: Option<f64>,
     /// Flip the LQR's sign (a broken controller, for testing the checks).
     #[arg(long, hide = true)]
     flip_sign: bool,
@@ -229,6 +247,14 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         )?),
         None => None,
     };
+    if let Some(w) = args.yaw_weight {
+        if args.allocation != SimAllocation::Qp {
+            bail!("--yaw-weight needs --allocation qp");
+        }
+        if !(w.is_finite() && w > 0.0 && w <= 1e4) {
+            bail!("--yaw-weight must be in (0, 1e4], got {w}");
+        }
+    }
     let setup = SimSetup {
         params: *loaded.model.params(),
         kinematics: loaded.model.kinematics(),
@@ -241,6 +267,12 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             lqr_gains,
             flip_lqr_sign: args.flip_sign,
             lqr_feedforward: !args.no_feedforward,
+            allocation: match args.allocation {
+                SimAllocation::Clip => AllocationMethod::Clip,
+                SimAllocation::Qp => AllocationMethod::Qp {
+                    yaw_weight: args.yaw_weight.unwrap_or(DEFAULT_YAW_WEIGHT),
+                },
+            },
         },
         profile,
         noise_name: match args.noise {

@@ -34,6 +34,9 @@ pub struct LoopChoices {
     pub flip_lqr_sign: bool,
     /// Feed the reference acceleration forward in the LQR (beyond the thesis).
     pub lqr_feedforward: bool,
+    /// How wheel torques beyond the motors' limit are handled (default:
+    /// each wheel clipped on its own).
+    pub allocation: AllocationMethod,
 }
 
 impl Default for LoopChoices {
@@ -46,6 +49,7 @@ impl Default for LoopChoices {
             lqr_gains: None,
             flip_lqr_sign: false,
             lqr_feedforward: true,
+            allocation: AllocationMethod::Clip,
         }
     }
 }
@@ -161,7 +165,7 @@ pub fn build_loop(
     } else {
         None
     };
-    let allocation = Allocation::new(m, MAX_TORQUE_NM, AllocationMethod::Clip)
-        .ok_or_else(|| anyhow::anyhow!("invalid torque limit"))?;
+    let allocation = Allocation::new(m, MAX_TORQUE_NM, choices.allocation)
+        .ok_or_else(|| anyhow::anyhow!("invalid torque limit or allocation settings"))?;
     Ok(ControlLoop::new(estimator, law, fir, allocation))
 }

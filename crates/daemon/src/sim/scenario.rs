@@ -87,6 +87,9 @@ pub struct Scenario {
     pub torque_offset_nm: Vector3<f64>,
     /// The heading the move turns to, along the move \[rad\] (0: keep it).
     pub yaw_target_rad: f64,
+    /// The inverse step's (and the demo's) initial pitch ψx \[rad\]
+    /// (default [`INVERSE_STEP_RAD`]).
+    pub initial_tilt_rad: f64,
     profile: Option<PlanarMotionProfile>,
     move_start_s: f64,
 }
@@ -115,6 +118,7 @@ impl Scenario {
             amplitude_rad: amplitude_deg.unwrap_or(5.0).to_radians(),
             torque_offset_nm: Vector3::zeros(),
             yaw_target_rad: 0.0,
+            initial_tilt_rad: INVERSE_STEP_RAD,
             profile,
             move_start_s: if kind == ScenarioKind::Demo {
                 DEMO_MOVE_START_S
@@ -128,7 +132,7 @@ impl Scenario {
     pub fn initial_state(&self) -> State {
         let mut x = State::zeros();
         if matches!(self.kind, ScenarioKind::InverseStep | ScenarioKind::Demo) {
-            x[2] = INVERSE_STEP_RAD;
+            x[2] = self.initial_tilt_rad;
         }
         x
     }

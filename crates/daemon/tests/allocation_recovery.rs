@@ -1,0 +1,97 @@
+//! Issue 9, must-show 2: with the motors' saturation (3.75 N m), the largest
+//! initial pitch from which the LQR recovers (does not fall over 6 s: the
+//! run reaches 6 s and ends with the tilt below 2°; the summary's `fell`,
+//! tilt > 20°, cannot tell a start beyond 20°), with plain clipping and with
+//! the QP allocator, on the physical model, with the true state and no
+//! noise. Figures are printed with `--nocapture`.
+
+use bbr_core::control::AllocationMethod;
+use bbr_daemon::config::Config;
+use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::control_loop::ControllerKind;
+use bbr_daemon::runtime::estimator::EstimatorKind;
+use bbr_daemon::sim::run::{SimSetup, run};
+use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
+use bbr_plant::Kinematics;
+use bbr_plant::sensors::profile::SensorProfile;
+
+/// Whether the LQR recovers from `tilt_deg` of initial pitch with `allocation`.
+fn recovers(config: &Config, allocation: AllocationMethod, tilt_deg: f64) -> bool {
+    let setup = SimSetup {
+        params: config.robot_params().unwrap().model,
+        kinematics: Kinematics::Physical,
+        lqr: config.lqr.clone(),
+        choices: LoopChoices {
+            controller: ControllerKind::Lqr,
+            estimator: EstimatorKind::Truth,
+            allocation,
+            ..LoopChoices::default()
+        },
+        profile: SensorProfile::off(),
+        noise_name: "off".into(),
+        seed: 1,
+    };
+    let mut sc = Scenario::new(
+        ScenarioKind::InverseStep,
+        Some(6.0),
+        None,
+        None,
+        &config.reference.limits().unwrap(),
+    )
+    .unwrap();
+    sc.initial_tilt_rad = tilt_deg.to_radians();
+    let mut last = (0u64, f64::INFINITY);
+    run(&setup, &sc, |r| last = (r.t_ns, r.tilt_rad)).unwrap();
+    last.0 as f64 * 1e-9 >= 6.0 - 0.01 && last.1 < 2f64.to_radians()
+}
+
+/// The largest recoverable initial pitch [deg], by bisection to 0.01°.
+fn largest_recoverable_deg(config: &Config, allocation: AllocationMethod) -> f64 {
+    let (mut lo, mut hi) = (10.0, 60.0);
+    assert!(
+        recovers(config, allocation, lo),
+        "{allocation:?} at {lo} deg"
+    );
+    assert!(
+        !recovers(config, allocation, hi),
+        "{allocation:?} at {hi} deg"
+    );
+    while hi - lo > 0.01 {
+        let mid = 0.5 * (lo + hi);
+        if recovers(config, allocation, mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+#[test]
+fn the_qp_allocator_recovers_from_a_larger_tilt_than_clipping() {
+    let config = Config::load_or_embedded(None).unwrap();
+    let clip = largest_recoverable_deg(&config, AllocationMethod::Clip);
+    let tilt_first = largest_recoverable_deg(&config, AllocationMethod::qp());
+    let balanced = largest_recoverable_deg(&config, AllocationMethod::Qp { yaw_weight: 1.0 });
+    let yaw_kept = largest_recoverable_deg(&config, AllocationMethod::Qp { yaw_weight: 3.0 });
+    println!(
+        "largest initial pitch the LQR recovers from (physical model, truth, no noise, 3.75 N m): \
+         clip {clip:.2} deg, qp tilt-first (yaw weight 1e-4) {tilt_first:.2} deg, \
+         qp balanced (1) {balanced:.2} deg, qp yaw-kept (3) {yaw_kept:.2} deg"
+    );
+    // Least squares in the virtual torques beats clipping ...
+    assert!(
+        balanced > clip + 0.5,
+        "qp(1) {balanced} deg, clip {clip} deg"
+    );
+    assert!(
+        yaw_kept > clip + 0.5,
+        "qp(3) {yaw_kept} deg, clip {clip} deg"
+    );
+    // ... but giving yaw up first does not: the heading runs away (several
+    // hundred degrees) and couples into the tilt.
+    assert!(
+        tilt_first < clip,
+        "qp(1e-4) {tilt_first} deg, clip {clip} deg"
+    );
+}
