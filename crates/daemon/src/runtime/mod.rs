@@ -8,4 +8,5 @@ pub mod control_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
+pub mod safety;
 pub mod serial_link;
