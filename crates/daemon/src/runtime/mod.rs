@@ -8,5 +8,6 @@ pub mod control_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
+pub mod loop_record;
 pub mod safety;
 pub mod serial_link;

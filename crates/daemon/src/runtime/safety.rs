@@ -257,12 +257,24 @@ impl Safety {
             return Vector3::zeros();
         }
         self.balancing_s += self.dt_s;
-        let ramp = if self.limits.ramp_s > 0.0 {
+        command_nm * self.ramp()
+    }
+
+    /// The factor the torques are multiplied by now: 0 unless balancing,
+    /// rising to 1 over the first `ramp_s` of balancing.
+    pub fn ramp(&self) -> f64 {
+        if self.mode != Mode::Balancing {
+            0.0
+        } else if self.limits.ramp_s > 0.0 {
             (self.balancing_s / self.limits.ramp_s).min(1.0)
         } else {
             1.0
-        };
-        command_nm * ramp
+        }
+    }
+
+    /// The limits.
+    pub fn limits(&self) -> &SafetyLimits {
+        &self.limits
     }
 }
 
