@@ -94,17 +94,18 @@ pub fn lqr_feedforward(model: &BallBot) -> anyhow::Result<bbr_core::control::Lqr
     })
 }
 
-/// Builds the loop for `model` (the controller is designed on it).
-pub fn build_loop(
+/// Builds the control law `kind` for `model` (designed on it), with the
+/// choices' LQR gains, sign and feedforward.
+pub fn build_law(
     model: &BallBot,
     lqr: &LqrConfig,
     choices: &LoopChoices,
-    profile: &SensorProfile,
-) -> anyhow::Result<ControlLoop> {
+    kind: ControllerKind,
+) -> anyhow::Result<Law> {
     let p = model.params();
     let dt_s = 1.0 / lqr.loop_rate_hz;
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
-    let law = match choices.controller {
+    Ok(match kind {
         ControllerKind::None => Law::None,
         ControllerKind::Lqr => {
             let k = match choices.lqr_gains {
@@ -125,7 +126,20 @@ pub fn build_loop(
             let design = design_siso(&plants, &siso_spec_for(&plants))?;
             Law::Siso(Box::new(SisoLaw::new(&design, dt_s)?))
         }
-    };
+    })
+}
+
+/// Builds the loop for `model` (the controller is designed on it).
+pub fn build_loop(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+) -> anyhow::Result<ControlLoop> {
+    let p = model.params();
+    let dt_s = 1.0 / lqr.loop_rate_hz;
+    let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let law = build_law(model, lqr, choices, choices.controller)?;
     let lin = LinearModel::upright(model)?;
     let bm = lin.b * m;
     let vib_var: f64 = profile

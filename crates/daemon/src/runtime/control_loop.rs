@@ -46,6 +46,15 @@ pub enum Law {
 }
 
 impl Law {
+    /// Which controller this is.
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            Law::Lqr(_) => ControllerKind::Lqr,
+            Law::Siso(_) => ControllerKind::Siso,
+            Law::None => ControllerKind::None,
+        }
+    }
+
     fn update(&mut self, x: &StateVector, r: &Reference) -> Vector3<f64> {
         match self {
             Law::Lqr(l) => l.update(x, r),
@@ -113,6 +122,18 @@ impl ControlLoop {
     /// Ticks run so far.
     pub fn ticks(&self) -> u64 {
         self.ticks
+    }
+
+    /// The controller in use.
+    pub fn controller(&self) -> ControllerKind {
+        self.law.kind()
+    }
+
+    /// Puts `law` in place of the control law in use and returns the old
+    /// one; the estimator and the filters keep their state (the daemon's
+    /// switch of controller, and its replay).
+    pub fn replace_law(&mut self, law: Law) -> Law {
+        std::mem::replace(&mut self.law, law)
     }
 
     /// One tick. `measurement_offset` is added to the estimate before the
