@@ -1,6 +1,9 @@
 //! The configuration file (`config/robot.toml`): its sections, loading, and
 //! errors that name the file, the field and the rule.
 
+use crate::daemon_config::{
+    ControllerSection, LoggingSection, RealtimeSection, SafetySection, TelemetrySection,
+};
 use crate::design::lqr::LqrConfig;
 use bbr_plant::{ConfigError, ModelConfig, RobotConfig, RobotParams};
 use serde::Deserialize;
@@ -33,6 +36,21 @@ pub struct Config {
     /// (`[serial.imu]`, `[serial.motors]`); absent in simulation.
     #[serde(default)]
     pub serial: Option<bbr_io::config::IoConfig>,
+    /// `[controller]`: the daemon's controller, estimator and gains file.
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// `[safety]`: the safety state machine's limits.
+    #[serde(default)]
+    pub safety: SafetySection,
+    /// `[realtime]`: the loop thread's scheduling.
+    #[serde(default)]
+    pub realtime: RealtimeSection,
+    /// `[logging]`: the MCAP log.
+    #[serde(default)]
+    pub logging: LoggingSection,
+    /// `[telemetry]`: shared-memory telemetry and commands.
+    #[serde(default)]
+    pub telemetry: TelemetrySection,
 }
 
 /// The `[reference]` section: the 4th-order reference generator's limits
@@ -182,6 +200,24 @@ impl Config {
             .lqr
             .validate()
             .map_err(|error| LoadError::InvalidLqr {
+                origin: origin.to_string(),
+                error,
+            })?;
+        config
+            .reference
+            .limits()
+            .map_err(|error| LoadError::Invalid {
+                origin: origin.to_string(),
+                error,
+            })?;
+        config
+            .controller
+            .validate()
+            .and_then(|()| config.safety.validate())
+            .and_then(|()| config.realtime.validate())
+            .and_then(|()| config.logging.validate())
+            .and_then(|()| config.telemetry.validate())
+            .map_err(|error| LoadError::Invalid {
                 origin: origin.to_string(),
                 error,
             })?;

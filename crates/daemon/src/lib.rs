@@ -12,6 +12,7 @@
 pub mod analyze;
 pub mod commands;
 pub mod config;
+pub mod daemon_config;
 pub mod design;
 pub mod runtime;
 pub mod sim;

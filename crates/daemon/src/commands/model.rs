@@ -112,6 +112,11 @@ pub struct Loaded {
 }
 
 impl ModelArgs {
+    /// The `--config` file, if one was given.
+    pub fn config_path(&self) -> Option<&std::path::Path> {
+        self.config.config.as_deref()
+    }
+
     /// Loads the configuration and builds the model.
     pub fn load(&self) -> Result<Loaded> {
         let config = Config::load_or_embedded(self.config.config.as_deref())?;

@@ -1,60 +1,58 @@
-//! `bbr run`: the control loop over the robot's serial lines, in real time.
+//! `bbr run`: the daemon. The control loop of `bbr sim` under the safety
+//! state machine, paced in real time on absolute deadlines, against the
+//! robot's serial lines or (with `--virtual`) the simulated robot in this
+//! process; observable and commanded over iceoryx2, and logged to MCAP.
 //!
-//! A **minimal** version of the daemon (issue 7): it loads the
-//! configuration, builds the loop as `bbr sim` does
-//! ([`build_loop`]), opens the IMU and motor links (`bbr-io`), waits for
-//! the first IMU sample and motor feedback, and runs the loop at the
-//! configuration's rate (200 Hz) on absolute deadlines, keeping station at
-//! the start position. It stops at `--duration`, on SIGINT or SIGTERM, when
-//! a link faults (silent past its timeout, or its port lost), or when the
-//! estimated tilt passes `--max-tilt-deg`; then it lets the motors go and
-//! prints a summary: ticks, IMU samples missed, deadlines, link counters
-//! and the estimated tilt's peak.
-//!
-//! The ticks are kept half a period after the IMU's samples arrive (a
-//! phase lock that moves each deadline by at most 100 µs), so that jitter
-//! on either side does not make a tick find no sample or two.
-//!
-//! **Missing** (the full daemon is a later issue): the safety state machine
-//! (arming, fault reactions with recovery, a supervised start), iceoryx2
-//! telemetry, MCAP logging, the rest of the real-time set-up (mlockall, CPU
-//! pinning; SCHED_FIFO only with `--realtime-priority`), a `[serial]`
-//! section in the configuration (ports and settings come from the command
-//! line here), the IMU's mounting rotation (its axes are taken as the
-//! body's), and references other than station keeping.
+//! The loop runs on its own thread ("bbr-loop", SCHED_FIFO, memory locked
+//! and pinned as `[realtime]` asks, each refusal a warning); logging,
+//! commands and serial I/O run on best-effort threads that it never waits
+//! for. It starts in idle (zero torque) unless `--arm` (implied by
+//! `--virtual`); it stops at `--duration` or on SIGINT/SIGTERM with zero
+//! torque and the motors disabled, the log finished, exit status 0. A fault
+//! (tilt, a silent sensor, motor fault bits, a current mismatch, NaN, an
+//! overrun streak) zeroes the torque in the same tick and holds it at zero
+//! until `bbr cmd reset`.
 
 use super::model::ModelArgs;
-use crate::runtime::assemble::{LoopChoices, build_loop};
-use crate::runtime::control_loop::ControllerKind;
+use crate::daemon_config::RealtimeSection;
+use crate::design::gains_file::{load_gains, params_hash};
+use crate::runtime::assemble::{LoopChoices, build_law, build_loop};
+use crate::runtime::control_loop::{ControllerKind, Law};
+use crate::runtime::daemon_loop::LoopEnd;
 use crate::runtime::estimator::EstimatorKind;
-use crate::runtime::link::RobotLink;
+use crate::runtime::loop_record::LoopRecord;
+use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread};
+use crate::runtime::reference_plan::ReferencePlan;
+use crate::runtime::safety::{FaultReason, Mode, Safety};
 use crate::runtime::serial_link::{SerialLink, SerialLinkStats};
+use crate::runtime::supervisor::{DaemonCommand, Supervisor};
+use crate::runtime::timing_stats::TimingSummary;
+use crate::runtime::virtual_link::VirtualLink;
+use crate::sim::record::TickRecord;
+use crate::sim::robot::SimRobot;
+use crate::sim::summary::{Summary, SummaryBuilder};
 use crate::sim::virtual_robot::board_counts_per_rev;
 use anyhow::{Context, Result, bail};
-use bbr_core::control::{Reference, StateVector};
 use bbr_io::{
     ImuConfig, ImuLink, ImuReading, ImuSource, LinkCounters, MotorBoardConfig, MotorFeedbackSource,
     MotorLink, MotorsConfig, OdriveAxisConfig, OdriveConfig, SerialPortConfig,
 };
+use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 /// A frame later than this after the previous one is counted late \[ms\].
 const LINK_LATE_MS: u64 = 8;
 /// How long to wait for the first IMU sample and motor feedback.
 const START_TIMEOUT: Duration = Duration::from_secs(3);
-/// The largest move of one deadline by the phase lock.
-const MAX_PHASE_STEP: Duration = Duration::from_micros(100);
-/// The lateness histogram's bin \[µs\] and its number of bins (the last
-/// holds everything beyond).
-const BIN_US: u64 = 10;
-const BINS: usize = 1001;
+/// The faults a summary lists (the first ones).
+const MAX_FAULTS: usize = 16;
 
 /// The controller on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -85,11 +83,27 @@ pub enum MotorDriver {
     Odrive,
 }
 
+/// The virtual robot's sensor noise.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum VirtualNoise {
+    /// Ideal sensors.
+    Off,
+    /// The thesis's noise and vibrations.
+    Thesis,
+}
+
 /// `bbr run` arguments.
 #[derive(Debug, Args)]
 pub struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
+    /// Run against the simulated robot in this process, in real time (no
+    /// serial ports); implies --arm.
+    #[arg(long = "virtual", conflicts_with_all = ["imu", "motors"])]
+    virtual_robot: bool,
+    /// Arm at start: balancing begins at the first tick within the tilt limit.
+    #[arg(long)]
+    arm: bool,
     /// The IMU board's serial port, e.g. /dev/ttyUSB0 (default: the config's
     /// `[serial]` section; with --imu, --motors is needed too).
     #[arg(long, requires = "motors")]
@@ -108,26 +122,47 @@ pub struct RunArgs {
     /// the `thesis` sensor profile's, 56463).
     #[arg(long)]
     counts_per_rev: Option<u32>,
+    /// A link with no good frame for this long is faulted [ms] (with --imu).
+    #[arg(long, default_value_t = 50)]
+    link_timeout_ms: u64,
     /// How long to run [s] (default: until SIGINT or SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// The controller.
-    #[arg(long, value_enum, default_value = "lqr")]
-    controller: RunController,
-    /// The estimator.
-    #[arg(long, value_enum, default_value = "complementary")]
-    estimator: RunEstimator,
-    /// A link with no good frame for this long is faulted: the loop lets the
-    /// motors go and stops [ms].
-    #[arg(long, default_value_t = 50)]
-    link_timeout_ms: u64,
-    /// Let the motors go and stop when the estimated tilt passes this [deg].
-    #[arg(long, default_value_t = 20.0)]
-    max_tilt_deg: f64,
-    /// Run the loop and the serial threads under SCHED_FIFO at this priority
-    /// (1 to 99; needs root or CAP_SYS_NICE, else a warning).
+    /// The controller at start (default: the config's [controller] kind).
+    #[arg(long, value_enum)]
+    controller: Option<RunController>,
+    /// The estimator (default: the config's).
+    #[arg(long, value_enum)]
+    estimator: Option<RunEstimator>,
+    /// The tilt beyond which the loop faults [deg] (default: the config's
+    /// [safety] max_tilt_deg, 20).
     #[arg(long)]
-    realtime_priority: Option<i32>,
+    max_tilt_deg: Option<f64>,
+    /// SCHED_FIFO priority of the loop thread, 1 to 99 (default: the
+    /// config's [realtime] priority).
+    #[arg(long)]
+    realtime_priority: Option<u8>,
+    /// Pin the loop thread to this CPU (default: the config's).
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Write the MCAP log here (default: the config's [logging] mcap).
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// The iceoryx2 instance name (default: the config's [telemetry] instance).
+    #[arg(long)]
+    ipc_instance: Option<String>,
+    /// No iceoryx2 telemetry or commands.
+    #[arg(long)]
+    no_telemetry: bool,
+    /// The virtual robot's sensor noise.
+    #[arg(long, value_enum, default_value = "thesis")]
+    noise: VirtualNoise,
+    /// The virtual robot's noise seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The virtual robot's initial tilt about x [deg].
+    #[arg(long, default_value_t = 0.0)]
+    initial_tilt_deg: f64,
     /// Write the summary as JSON to this file, or - for standard output.
     #[arg(long)]
     summary_json: Option<String>,
@@ -181,49 +216,15 @@ impl From<LinkCounters> for CountersSummary {
     }
 }
 
-/// The loop's timing.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct DeadlineSummary {
-    /// Deadlines skipped because the loop was more than a period behind.
-    pub missed: u64,
-    /// Ticks that started more than 1 ms after their deadline.
-    pub late_over_1ms: u64,
-    /// Median of the ticks' start after their deadline \[µs\].
-    pub lateness_p50_us: f64,
-    /// 99th percentile of it \[µs\].
-    pub lateness_p99_us: f64,
-    /// The largest \[µs\].
-    pub lateness_max_us: f64,
-    /// The mean time of one tick's work (sense, estimate, control, send) \[µs\].
-    pub compute_mean_us: f64,
-    /// The longest \[µs\].
-    pub compute_max_us: f64,
-    /// The mean time from the newest IMU sample's arrival to the tick \[µs\]
-    /// (the phase lock aims at half a period).
-    pub imu_phase_mean_us: f64,
-}
-
-/// What `bbr run` prints at the end.
+/// The serial links' counters.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RunSummary {
-    /// The controller.
-    pub controller: &'static str,
-    /// The estimator.
-    pub estimator: &'static str,
+pub struct SerialSummary {
     /// The motor drivers.
     pub motor_driver: MotorDriver,
     /// The IMU's port.
     pub imu_port: String,
     /// The motors' ports.
     pub motor_ports: Vec<String>,
-    /// Why the loop stopped: `duration`, `signal`, `tilt limit`, or the fault.
-    pub stopped_by: String,
-    /// Wall-clock time the loop ran \[s\].
-    pub duration_s: f64,
-    /// The loop rate \[Hz\].
-    pub rate_hz: f64,
-    /// Ticks run.
-    pub ticks: u64,
     /// IMU samples the loop used.
     pub imu_samples: u64,
     /// Ticks without a new IMU sample (the last one was repeated).
@@ -236,149 +237,124 @@ pub struct RunSummary {
     pub ticks_with_motor_faults: u64,
     /// Commands the motor link refused or could not take.
     pub commands_not_sent: u64,
-    /// The fraction of ticks whose torque the allocation limited.
-    pub saturated_fraction: f64,
-    /// The estimated tilt's peak \[deg\].
-    pub peak_estimated_tilt_deg: f64,
-    /// The estimated tilt's RMS \[deg\].
-    pub rms_estimated_tilt_deg: f64,
-    /// The timing.
-    pub deadlines: DeadlineSummary,
     /// The IMU link's counters.
     pub imu_link: CountersSummary,
     /// The motor link's counters.
     pub motor_link: CountersSummary,
 }
 
-/// The loop's timing statistics, in memory allocated at start.
-struct Timing {
-    lateness_bins: Box<[u32; BINS]>,
-    lateness_max: Duration,
-    late_over_1ms: u64,
-    missed: u64,
-    compute_sum: Duration,
-    compute_max: Duration,
-    phase_sum_ns: i128,
-    phase_count: u64,
+/// A fault seen during the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultEvent {
+    /// The tick.
+    pub tick: u64,
+    /// Loop time \[s\].
+    pub t_s: f64,
+    /// The reason, in words.
+    pub reason: String,
+    /// The reason, as data.
+    pub detail: FaultReason,
 }
 
-impl Timing {
-    fn new() -> Self {
+/// What `bbr run` prints at the end: `bbr sim`'s keys (from the virtual
+/// robot's truth, or from the estimate on the robot) and the daemon's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The loop's figures, as `bbr sim` gives them.
+    #[serde(flatten)]
+    pub loop_figures: Summary,
+    /// `virtual` or `serial`.
+    pub link: &'static str,
+    /// Why the loop stopped: `duration` or `signal`.
+    pub stopped_by: &'static str,
+    /// The mode at the end.
+    pub final_mode: Mode,
+    /// The loop rate \[Hz\].
+    pub rate_hz: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks balancing.
+    pub balancing_ticks: u64,
+    /// The faults (the first 16), with their reasons.
+    pub faults: Vec<FaultEvent>,
+    /// The timing (wake latency, compute, missed ticks, overruns).
+    #[serde(flatten)]
+    pub timing: TimingSummary,
+    /// SCHED_FIFO priority in effect.
+    pub fifo_priority: Option<u8>,
+    /// Whether memory was locked.
+    pub memory_locked: bool,
+    /// The CPU the loop was pinned to.
+    pub cpu: Option<usize>,
+    /// What the real-time set-up could not get.
+    pub realtime_warnings: Vec<String>,
+    /// Log records dropped because the queue was full.
+    pub log_dropped: u64,
+    /// The serial links' counters (on the robot).
+    pub serial: Option<SerialSummary>,
+}
+
+/// The summary's accumulator, run in the tick (no allocation).
+struct RunAccumulator {
+    summary: SummaryBuilder,
+    use_truth: bool,
+    balancing_ticks: u64,
+    faults: [Option<(u64, u64, FaultReason)>; MAX_FAULTS],
+    fault_count: usize,
+    last_fault: Option<FaultReason>,
+}
+
+impl RunAccumulator {
+    fn new(dt_s: f64, use_truth: bool) -> Self {
         Self {
-            lateness_bins: Box::new([0; BINS]),
-            lateness_max: Duration::ZERO,
-            late_over_1ms: 0,
-            missed: 0,
-            compute_sum: Duration::ZERO,
-            compute_max: Duration::ZERO,
-            phase_sum_ns: 0,
-            phase_count: 0,
+            summary: SummaryBuilder::new(dt_s),
+            use_truth,
+            balancing_ticks: 0,
+            faults: [None; MAX_FAULTS],
+            fault_count: 0,
+            last_fault: None,
         }
     }
+}
 
-    fn add_lateness(&mut self, late: Duration) {
-        let bin = (late.as_micros() / u128::from(BIN_US)).min(BINS as u128 - 1) as usize;
-        self.lateness_bins[bin] += 1;
-        self.lateness_max = self.lateness_max.max(late);
-        if late > Duration::from_millis(1) {
-            self.late_over_1ms += 1;
+impl Accumulate for RunAccumulator {
+    fn add(&mut self, r: &LoopRecord) {
+        let estimate: [f64; 10] = r.output.estimate.into();
+        let truth = match (self.use_truth, r.frame.truth) {
+            (true, Some(t)) => t.into(),
+            _ => estimate,
+        };
+        let tilt_rad = (truth[2].cos() * truth[3].cos()).clamp(-1.0, 1.0).acos();
+        let tick = TickRecord {
+            t_ns: r.t_ns,
+            tick: r.tick,
+            truth,
+            estimate,
+            reference: r.reference.state.into(),
+            reference_accel_m_s2: r.reference.accel_m_s2,
+            tau_virtual_nm: r.output.tau_virtual_nm.into(),
+            tau_command_nm: r.command_nm.into(),
+            tau_applied_nm: r.command_nm.into(),
+            saturated: r.output.saturated,
+            gyro_rad_s: r.frame.gyro_latest().into(),
+            accel_m_s2: r.frame.accel_m_s2.into(),
+            encoder_counts: r.frame.encoder_counts,
+            tilt_rad,
+        };
+        self.summary.add(&tick, None, None);
+        if r.mode == Mode::Balancing {
+            self.balancing_ticks += 1;
         }
-    }
-
-    fn percentile_us(&self, q: f64) -> f64 {
-        let total: u64 = self.lateness_bins.iter().map(|&c| u64::from(c)).sum();
-        if total == 0 {
-            return 0.0;
-        }
-        let want = (q * total as f64).ceil().max(1.0) as u64;
-        let mut seen = 0;
-        for (i, &c) in self.lateness_bins.iter().enumerate() {
-            seen += u64::from(c);
-            if seen >= want {
-                // The bin's upper edge.
-                return ((i as u64 + 1) * BIN_US) as f64;
+        if r.fault != self.last_fault {
+            if let Some(f) = r.fault {
+                if self.fault_count < MAX_FAULTS {
+                    self.faults[self.fault_count] = Some((r.tick, r.t_ns, f));
+                    self.fault_count += 1;
+                }
             }
-        }
-        self.lateness_max.as_secs_f64() * 1e6
-    }
-
-    fn summary(&self, ticks: u64) -> DeadlineSummary {
-        let us = |d: Duration| d.as_secs_f64() * 1e6;
-        DeadlineSummary {
-            missed: self.missed,
-            late_over_1ms: self.late_over_1ms,
-            lateness_p50_us: self.percentile_us(0.5),
-            lateness_p99_us: self.percentile_us(0.99),
-            lateness_max_us: us(self.lateness_max),
-            compute_mean_us: if ticks > 0 {
-                us(self.compute_sum) / ticks as f64
-            } else {
-                0.0
-            },
-            compute_max_us: us(self.compute_max),
-            imu_phase_mean_us: if self.phase_count > 0 {
-                self.phase_sum_ns as f64 / self.phase_count as f64 * 1e-3
-            } else {
-                0.0
-            },
+            self.last_fault = r.fault;
         }
     }
-}
-
-/// Puts the calling thread, and the threads it starts from now on, under
-/// the real-time policy SCHED_FIFO at `priority` (1 to 99). Needs root or
-/// CAP_SYS_NICE; the error says why not.
-pub(crate) fn set_realtime_priority(priority: i32) -> std::io::Result<()> {
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
-    // SAFETY: sched_setscheduler reads the sched_param it is given and
-    // nothing else; pid 0 is the calling thread.
-    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(std::io::Error::last_os_error())
-    }
-}
-
-/// A flag that SIGINT and SIGTERM set, for a loop to poll; a second signal
-/// while it is set ends the process at once (exit status 1).
-pub(crate) fn stop_on_signals() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))
-            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
-            .context("cannot install the signal handlers")?;
-    }
-    Ok(stop)
-}
-
-/// Applies `--realtime-priority`, or says on standard error why it could not.
-pub(crate) fn apply_realtime_priority(command: &str, priority: Option<i32>) -> Result<()> {
-    let Some(p) = priority else { return Ok(()) };
-    if !(1..=99).contains(&p) {
-        bail!("--realtime-priority must be 1 to 99, got {p}");
-    }
-    if let Err(e) = set_realtime_priority(p) {
-        eprintln!("{command}: warning: SCHED_FIFO priority {p} refused ({e}); running without");
-    }
-    Ok(())
-}
-
-/// `a − b` in ns, signed.
-fn signed_ns(a: Instant, b: Instant) -> i128 {
-    if a >= b {
-        (a - b).as_nanos() as i128
-    } else {
-        -((b - a).as_nanos() as i128)
-    }
-}
-
-/// `t` moved by `ns` (either way).
-fn shifted(t: Instant, ns: i128) -> Instant {
-    let d = Duration::from_nanos(ns.unsigned_abs().min(u128::from(u64::MAX)) as u64);
-    if ns >= 0 { t + d } else { t - d }
 }
 
 fn check_port(what: &str, path: &str) -> Result<()> {
@@ -429,13 +405,8 @@ fn motors_config(args: &RunArgs, counts_per_rev: u32) -> Result<MotorsConfig> {
 }
 
 /// Waits until the IMU has sent a sample after an empty drain (a fresh one,
-/// not a backlog) and the motors a reading; returns the sample's arrival.
-fn wait_for_data(
-    imu: &mut ImuLink,
-    motors: &mut MotorLink,
-    args: &RunArgs,
-    imu_path: &str,
-) -> Result<Instant> {
+/// not a backlog) and the motors a reading.
+fn wait_for_data(imu: &mut ImuLink, motors: &mut MotorLink, imu_path: &str) -> Result<()> {
     let start = Instant::now();
     let mut buf = [ImuReading::default(); 16];
     let mut drained_empty = false;
@@ -446,19 +417,17 @@ fn wait_for_data(
         if n == 0 {
             drained_empty = true;
         } else if drained_empty && motors.latest().is_some() {
-            return Ok(buf[n - 1].received_at);
+            return Ok(());
         }
         if start.elapsed() > START_TIMEOUT {
             if got_imu {
                 bail!(
-                    "no motor feedback on {} within {} s",
-                    args.motors.join(", "),
+                    "no motor feedback within {} s (IMU on {imu_path} is talking)",
                     START_TIMEOUT.as_secs()
                 );
             }
             bail!(
-                "no IMU sample on {} within {} s",
-                imu_path,
+                "no IMU sample on {imu_path} within {} s",
                 START_TIMEOUT.as_secs()
             );
         }
@@ -466,107 +435,155 @@ fn wait_for_data(
     }
 }
 
-fn print_summary(s: &RunSummary) {
-    let d = &s.deadlines;
-    println!(
-        "bbr run: {} with {} ({} estimator) over {} and {}, {:.1} s at {:.0} Hz, stopped by {}",
-        s.motor_driver_name(),
-        s.controller,
-        s.estimator,
-        s.imu_port,
-        s.motor_ports.join(", "),
-        s.duration_s,
-        s.rate_hz,
-        s.stopped_by
-    );
-    println!(
-        "  ticks:                {} ({} IMU samples; {} ticks without one, {} with several)",
-        s.ticks, s.imu_samples, s.ticks_without_imu, s.ticks_with_several_imu
-    );
-    println!(
-        "  deadlines:            {} missed, {} late > 1 ms; lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us",
-        d.missed, d.late_over_1ms, d.lateness_p50_us, d.lateness_p99_us, d.lateness_max_us
-    );
-    println!(
-        "  tick work:            mean {:.1} us, max {:.1} us; IMU sample {:.0} us before the tick",
-        d.compute_mean_us, d.compute_max_us, d.imu_phase_mean_us
-    );
-    println!(
-        "  estimated tilt:       peak {:.3} deg, RMS {:.3} deg; saturated {:.1}% of the ticks",
-        s.peak_estimated_tilt_deg,
-        s.rms_estimated_tilt_deg,
-        s.saturated_fraction * 100.0
-    );
-    let link = |name: &str, c: &CountersSummary| {
-        println!(
-            "  {name:<22}{} ok, {} dropped, {} missed, {} late, {} overruns, {} no reply, {} reopens",
-            c.frames_ok, c.dropped, c.missed, c.late, c.overruns, c.no_reply, c.reopens
-        );
+/// A flag that SIGINT and SIGTERM set, for the loop to poll; a second
+/// signal while it is set ends the process at once (exit status 1).
+pub(crate) fn stop_on_signals() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
+            .context("cannot install the signal handlers")?;
+    }
+    Ok(stop)
+}
+
+/// Puts the calling thread, and the threads it starts from now on, under
+/// SCHED_FIFO at `priority`, or says on standard error why it could not
+/// (`bbr virtual-robot`'s real-time threads).
+pub(crate) fn apply_realtime_priority(command: &str, priority: Option<i32>) -> Result<()> {
+    let Some(p) = priority else { return Ok(()) };
+    if !(1..=99).contains(&p) {
+        bail!("--realtime-priority must be 1 to 99, got {p}");
+    }
+    let report = crate::runtime::rt_setup::apply(&RealtimeSection {
+        priority: p as u8,
+        cpu: None,
+        mlockall: false,
+        spin_us: 0,
+    });
+    for w in report.warnings {
+        eprintln!("{command}: warning: {w}");
+    }
+    Ok(())
+}
+
+/// The robot's link: the virtual robot or the serial lines (built once).
+#[allow(clippy::large_enum_variant)]
+enum RunLink {
+    Virtual(VirtualLink),
+    Serial(Box<SerialLink<ImuLink, MotorLink>>, SerialSummary),
+}
+
+/// The loop's choices from the config and the flags.
+fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopChoices> {
+    let c = &loaded.config.controller;
+    let controller = match args.controller {
+        Some(RunController::Lqr) => ControllerKind::Lqr,
+        Some(RunController::Siso) => ControllerKind::Siso,
+        None => c.kind,
     };
-    link("IMU link:", &s.imu_link);
-    link("motor link:", &s.motor_link);
-    println!(
-        "  motor feedback:       {} ticks stale, {} with faults; {} commands not sent",
-        s.ticks_with_stale_feedback, s.ticks_with_motor_faults, s.commands_not_sent
-    );
-}
-
-impl RunSummary {
-    fn motor_driver_name(&self) -> &'static str {
-        match self.motor_driver {
-            MotorDriver::Board => "motor board",
-            MotorDriver::Odrive => "ODrives",
-        }
-    }
-}
-
-/// Why the loop stopped.
-enum Stop {
-    Duration,
-    Signal,
-    Tilt(f64),
-    Fault(String),
-}
-
-/// Runs `bbr run`.
-pub fn run(args: &RunArgs) -> Result<ExitCode> {
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {d}");
-        }
-    }
-    if !(args.max_tilt_deg.is_finite() && args.max_tilt_deg > 0.0) {
-        bail!("--max-tilt-deg must be positive, got {}", args.max_tilt_deg);
-    }
-    if args.link_timeout_ms <= LINK_LATE_MS {
-        bail!(
-            "--link-timeout-ms must be above {LINK_LATE_MS} ms, got {}",
-            args.link_timeout_ms
-        );
-    }
-    let loaded = args.model.load()?;
-    let profile = SensorProfile::thesis();
-    let choices = LoopChoices {
-        controller: match args.controller {
-            RunController::Lqr => ControllerKind::Lqr,
-            RunController::Siso => ControllerKind::Siso,
-        },
-        estimator: match args.estimator {
-            RunEstimator::Complementary => EstimatorKind::Complementary,
-            RunEstimator::Kalman => EstimatorKind::Kalman,
-        },
-        ..LoopChoices::default()
+    let estimator = match args.estimator {
+        Some(RunEstimator::Complementary) => EstimatorKind::Complementary,
+        Some(RunEstimator::Kalman) => EstimatorKind::Kalman,
+        None => c.estimator,
     };
+    let lqr_gains = match &c.gains_file {
+        Some(path) => {
+            let path = match (path.is_relative(), args.model.config_path()) {
+                (true, Some(cfg)) => cfg.parent().unwrap_or(Path::new(".")).join(path),
+                _ => path.clone(),
+            };
+            Some(load_gains(
+                &path,
+                &params_hash(&loaded.params.model),
+                loaded.model.kinematics(),
+                loaded.config.lqr.loop_rate_hz,
+            )?)
+        }
+        None => None,
+    };
+    Ok(LoopChoices {
+        controller,
+        estimator,
+        torque_filter: c.torque_filter,
+        average_gyro: c.average_gyro,
+        lqr_gains,
+        flip_lqr_sign: false,
+        lqr_feedforward: c.lqr_feedforward,
+        allocation: c.allocation_method(),
+    })
+}
+
+/// Builds the supervised loop of a run: the controller at start, the others
+/// to switch to, the safety limits, the reference.
+pub fn build_supervisor(
+    loaded: &super::model::Loaded,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+    max_tilt_deg: Option<f64>,
+) -> Result<Supervisor> {
     let lqr = &loaded.config.lqr;
-    let mut control = build_loop(&loaded.model, lqr, &choices, &profile)?;
-    let rate_hz = lqr.loop_rate_hz;
-    let period = Duration::from_nanos((1e9 / rate_hz).round() as u64);
+    let control = build_loop(&loaded.model, lqr, choices, profile)?;
+    let mut spare: Vec<Law> = Vec::new();
+    for kind in [
+        ControllerKind::Lqr,
+        ControllerKind::Siso,
+        ControllerKind::None,
+    ] {
+        if kind != choices.controller {
+            spare.push(build_law(&loaded.model, lqr, choices, kind)?);
+        }
+    }
+    let mut safety = loaded.config.safety;
+    if let Some(t) = max_tilt_deg {
+        safety.max_tilt_deg = t;
+        safety
+            .validate()
+            .map_err(|e| anyhow::anyhow!("--max-tilt-deg: {e}"))?;
+    }
+    let limits = loaded.config.reference.limits()?;
+    Ok(Supervisor::new(
+        control,
+        spare,
+        Safety::new(safety.limits(), 1.0 / lqr.loop_rate_hz),
+        ReferencePlan::new(limits),
+    ))
+}
 
+fn open_link(
+    args: &RunArgs,
+    loaded: &super::model::Loaded,
+    profile: &SensorProfile,
+) -> Result<RunLink> {
+    let rate_hz = loaded.config.lqr.loop_rate_hz;
+    if args.virtual_robot {
+        let mut x0 = State::zeros();
+        x0[2] = args.initial_tilt_deg.to_radians();
+        let robot = SimRobot::new(
+            loaded.params.model,
+            loaded.model.kinematics(),
+            profile,
+            args.seed,
+            x0,
+            rate_hz,
+        )?;
+        return Ok(RunLink::Virtual(VirtualLink::new(
+            robot,
+            profile.motor.wheel_torque_constant_nm_a,
+            profile.motor.delay_samples,
+        )));
+    }
     let (imu_cfg, motors_cfg) = match (&args.imu, &loaded.config.serial) {
         (Some(imu), _) => {
+            if args.link_timeout_ms <= LINK_LATE_MS {
+                bail!(
+                    "--link-timeout-ms must be above {LINK_LATE_MS} ms, got {}",
+                    args.link_timeout_ms
+                );
+            }
             let counts_per_rev = args
                 .counts_per_rev
-                .unwrap_or_else(|| board_counts_per_rev(&profile));
+                .unwrap_or_else(|| board_counts_per_rev(profile));
             let imu_cfg = ImuConfig {
                 port: SerialPortConfig::new(imu, args.baud),
                 timeout_ms: args.link_timeout_ms,
@@ -576,151 +593,259 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             (imu_cfg, motors_config(args, counts_per_rev)?)
         }
         (None, Some(serial)) => (serial.imu.clone(), serial.motors.clone()),
-        (None, None) => {
-            bail!("no serial ports: give --imu and --motors, or a [serial] section in the config")
-        }
+        (None, None) => bail!(
+            "no robot: give --virtual, or --imu and --motors, or a [serial] section in the config"
+        ),
     };
     check_port("IMU", &imu_cfg.port.path)?;
-    let (motor_paths, counts_per_rev): (Vec<&str>, Option<u32>) = match &motors_cfg {
-        MotorsConfig::Board(b) => (vec![b.port.path.as_str()], Some(b.counts_per_rev)),
-        MotorsConfig::Odrive(o) => (o.ports.iter().map(|p| p.path.as_str()).collect(), None),
-    };
-    for p in motor_paths {
+    let (motor_paths, counts_per_rev, driver): (Vec<String>, Option<u32>, MotorDriver) =
+        match &motors_cfg {
+            MotorsConfig::Board(b) => (
+                vec![b.port.path.clone()],
+                Some(b.counts_per_rev),
+                MotorDriver::Board,
+            ),
+            MotorsConfig::Odrive(o) => (
+                o.ports.iter().map(|p| p.path.clone()).collect(),
+                None,
+                MotorDriver::Odrive,
+            ),
+        };
+    for p in &motor_paths {
         check_port("motor", p)?;
     }
-    // Before the serial threads start: they inherit the policy.
-    apply_realtime_priority("bbr run", args.realtime_priority)?;
     let mut imu = ImuLink::start(&imu_cfg).context("the IMU link")?;
     let mut motors = MotorLink::start(&motors_cfg).context("the motor link")?;
-
-    let stop = stop_on_signals()?;
-    let imu_path = imu_cfg.port.path.clone();
-    let first_sample_at = wait_for_data(&mut imu, &mut motors, args, &imu_path)?;
-    let counts = counts_per_rev.map(f64::from);
-    let mut link = SerialLink::new(imu, motors, Instant::now(), counts);
-
-    let end_ticks = args.duration.map(|d| (d * rate_hz).round() as u64);
-    let max_tilt = args.max_tilt_deg.to_radians();
-    let reference = Reference::default();
-    let no_offset = StateVector::zeros();
-    let half_ns = period.as_nanos() as i128 / 2;
-    let mut timing = Timing::new();
-    let (mut peak_tilt, mut sum_tilt2, mut saturated) = (0.0f64, 0.0f64, 0u64);
-    // The first tick half a period after a fresh sample.
-    let mut deadline = shifted(first_sample_at, half_ns);
-    while deadline < Instant::now() {
-        deadline += period;
-    }
-    let started = Instant::now();
-    let mut ticks: u64 = 0;
-    let stopped = loop {
-        if end_ticks.is_some_and(|n| ticks >= n) {
-            break Stop::Duration;
-        }
-        if stop.load(Ordering::Relaxed) {
-            break Stop::Signal;
-        }
-        let now = Instant::now();
-        if deadline > now {
-            std::thread::sleep(deadline - now);
-        }
-        let woke = Instant::now();
-        timing.add_lateness(woke.saturating_duration_since(deadline));
-        let frame = link.sense();
-        let out = control.tick(&frame, &reference, &no_offset);
-        link.actuate(&out.wheel_nm);
-        let done = Instant::now();
-        let work = done.saturating_duration_since(woke);
-        timing.compute_sum += work;
-        timing.compute_max = timing.compute_max.max(work);
-        ticks += 1;
-
-        let tilt = (out.estimate[2].cos() * out.estimate[3].cos())
-            .clamp(-1.0, 1.0)
-            .acos();
-        peak_tilt = peak_tilt.max(tilt);
-        sum_tilt2 += tilt * tilt;
-        saturated += u64::from(out.saturated);
-        if !tilt.is_finite() || tilt > max_tilt {
-            break Stop::Tilt(tilt.to_degrees());
-        }
-        if let Some(f) = link.imu_health(woke).fault {
-            let t = woke.saturating_duration_since(started).as_secs_f64();
-            break Stop::Fault(format!("IMU link on {imu_path} at {t:.2} s: {f}"));
-        }
-        if let Some(f) = link.motor_health(woke).fault {
-            let t = woke.saturating_duration_since(started).as_secs_f64();
-            break Stop::Fault(format!(
-                "motor link on {} at {t:.2} s: {f}",
-                args.motors.join(", ")
-            ));
-        }
-
-        // The next deadline, moved towards half a period after the IMU's
-        // newest sample.
-        let mut next = deadline + period;
-        if let Some(at) = link.newest_sample_at() {
-            let phase = signed_ns(deadline, at);
-            timing.phase_sum_ns += phase;
-            timing.phase_count += 1;
-            let max = MAX_PHASE_STEP.as_nanos() as i128;
-            let step = ((phase - half_ns) / 8).clamp(-max, max);
-            next = shifted(next, -step);
-        }
-        // More than a period behind: skip the deadlines already past
-        // rather than run ticks back to back.
-        while next + period < done {
-            next += period;
-            timing.missed += 1;
-        }
-        deadline = next;
+    wait_for_data(&mut imu, &mut motors, &imu_cfg.port.path)?;
+    let link = SerialLink::new(imu, motors, Instant::now(), counts_per_rev.map(f64::from))
+        .with_torque_constant(profile.motor.wheel_torque_constant_nm_a);
+    let serial = SerialSummary {
+        motor_driver: driver,
+        imu_port: imu_cfg.port.path.clone(),
+        motor_ports: motor_paths,
+        imu_samples: 0,
+        ticks_without_imu: 0,
+        ticks_with_several_imu: 0,
+        ticks_with_stale_feedback: 0,
+        ticks_with_motor_faults: 0,
+        commands_not_sent: 0,
+        imu_link: LinkCounters::default().into(),
+        motor_link: LinkCounters::default().into(),
     };
-    let duration_s = started.elapsed().as_secs_f64();
-    let _ = link.release();
-    let now = Instant::now();
-    let imu_health = link.imu_health(now);
-    let motor_health = link.motor_health(now);
+    Ok(RunLink::Serial(Box::new(link), serial))
+}
+
+fn serial_figures(mut s: SerialSummary, link: &SerialLink<ImuLink, MotorLink>) -> SerialSummary {
     let stats: SerialLinkStats = link.stats();
-    // Dropping the links sends a last "all motors off" and stops their threads.
-    drop(link);
+    let now = Instant::now();
+    s.imu_samples = stats.imu_samples;
+    s.ticks_without_imu = stats.ticks_without_imu;
+    s.ticks_with_several_imu = stats.ticks_with_several_imu;
+    s.ticks_with_stale_feedback = stats.ticks_with_stale_feedback;
+    s.ticks_with_motor_faults = stats.ticks_with_motor_faults;
+    s.commands_not_sent = stats.commands_not_finite + stats.commands_disconnected;
+    s.imu_link = link.imu_health(now).counters.into();
+    s.motor_link = link.motor_health(now).counters.into();
+    s
+}
 
-    let stopped_by = match &stopped {
-        Stop::Duration => "duration".to_string(),
-        Stop::Signal => "signal".to_string(),
-        Stop::Tilt(t) => format!("tilt limit ({t:.1} deg)"),
-        Stop::Fault(f) => f.clone(),
-    };
-    let summary = RunSummary {
-        controller: choices.controller.name(),
-        estimator: choices.estimator.name(),
-        motor_driver: args.motor_driver,
-        imu_port: imu_path.clone(),
-        motor_ports: args.motors.clone(),
-        stopped_by,
-        duration_s,
-        rate_hz,
-        ticks,
-        imu_samples: stats.imu_samples,
-        ticks_without_imu: stats.ticks_without_imu,
-        ticks_with_several_imu: stats.ticks_with_several_imu,
-        ticks_with_stale_feedback: stats.ticks_with_stale_feedback,
-        ticks_with_motor_faults: stats.ticks_with_motor_faults,
-        commands_not_sent: stats.commands_not_finite + stats.commands_disconnected,
-        saturated_fraction: if ticks > 0 {
-            saturated as f64 / ticks as f64
+fn print_summary(s: &RunSummary) {
+    let t = &s.timing;
+    let f = &s.loop_figures;
+    println!(
+        "bbr run: {} robot with {} ({} estimator), {:.1} s at {:.0} Hz, stopped by {}, ends {:?}",
+        s.link, f.controller, f.estimator, f.duration_s, s.rate_hz, s.stopped_by, s.final_mode
+    );
+    println!(
+        "  ticks:          {} ({} balancing); {} missed, {} overruns",
+        s.ticks, s.balancing_ticks, t.missed_ticks, t.overruns
+    );
+    println!(
+        "  wake latency:   p50 {:.0} us, p99 {:.0} us, p99.9 {:.0} us, max {:.0} us",
+        t.wake_latency_p50_us, t.wake_latency_p99_us, t.wake_latency_p999_us, t.wake_latency_max_us
+    );
+    println!(
+        "  tick work:      p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+        t.compute_p50_us, t.compute_p99_us, t.compute_max_us
+    );
+    println!(
+        "  tilt:           peak {:.3} deg, RMS {:.3} deg; saturated {:.1}% of the ticks",
+        f.peak_tilt_deg,
+        f.rms_tilt_deg,
+        f.saturated_fraction * 100.0
+    );
+    println!(
+        "  real time:      SCHED_FIFO {}, memory {}, CPU {}",
+        s.fifo_priority
+            .map_or("off".to_string(), |p| format!("priority {p}")),
+        if s.memory_locked {
+            "locked"
         } else {
-            0.0
+            "not locked"
         },
-        peak_estimated_tilt_deg: peak_tilt.to_degrees(),
-        rms_estimated_tilt_deg: if ticks > 0 {
-            (sum_tilt2 / ticks as f64).sqrt().to_degrees()
+        s.cpu.map_or("any".to_string(), |c| c.to_string())
+    );
+    for fault in &s.faults {
+        println!(
+            "  fault:          tick {} ({:.2} s): {}",
+            fault.tick, fault.t_s, fault.reason
+        );
+    }
+    if let Some(serial) = &s.serial {
+        let link = |name: &str, c: &CountersSummary| {
+            println!(
+                "  {name:<16}{} ok, {} dropped, {} missed, {} late, {} overruns, {} no reply, {} reopens",
+                c.frames_ok, c.dropped, c.missed, c.late, c.overruns, c.no_reply, c.reopens
+            );
+        };
+        link("IMU link:", &serial.imu_link);
+        link("motor link:", &serial.motor_link);
+    }
+}
+
+fn summarize<L>(
+    r: &LoopResult<L, RunAccumulator>,
+    link: &'static str,
+    serial: Option<SerialSummary>,
+    choices: &LoopChoices,
+    loaded: &super::model::Loaded,
+    noise: &str,
+    seed: u64,
+) -> RunSummary {
+    let acc = &r.accumulator;
+    let loop_figures = acc.summary.finish(
+        if link == "virtual" {
+            "virtual"
         } else {
-            0.0
+            "robot"
         },
-        deadlines: timing.summary(ticks),
-        imu_link: imu_health.counters.into(),
-        motor_link: motor_health.counters.into(),
+        r.supervisor.controller().name(),
+        choices.estimator.name(),
+        noise,
+        loaded.model.kinematics().name(),
+        seed,
+        None,
+        false,
+        1.0,
+    );
+    let faults = acc.faults[..acc.fault_count]
+        .iter()
+        .flatten()
+        .map(|&(tick, t_ns, detail)| FaultEvent {
+            tick,
+            t_s: t_ns as f64 * 1e-9,
+            reason: detail.to_string(),
+            detail,
+        })
+        .collect();
+    RunSummary {
+        loop_figures,
+        link,
+        stopped_by: match r.end {
+            LoopEnd::Duration => "duration",
+            LoopEnd::Signal => "signal",
+        },
+        final_mode: r.supervisor.mode(),
+        rate_hz: loaded.config.lqr.loop_rate_hz,
+        ticks: r.supervisor.ticks(),
+        balancing_ticks: acc.balancing_ticks,
+        faults,
+        timing: r.timing.summary(),
+        fifo_priority: r.rt.fifo_priority,
+        memory_locked: r.rt.memory_locked,
+        cpu: r.rt.cpu,
+        realtime_warnings: r.rt.warnings.clone(),
+        log_dropped: r.log.as_ref().map_or(0, |l| l.dropped()),
+        serial,
+    }
+}
+
+/// Runs `bbr run`.
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration must be a positive number of seconds, got {d}");
+        }
+    }
+    let loaded = args.model.load()?;
+    let mut realtime = loaded.config.realtime;
+    if let Some(p) = args.realtime_priority {
+        realtime.priority = p;
+    }
+    if args.cpu.is_some() {
+        realtime.cpu = args.cpu;
+    }
+    realtime
+        .validate()
+        .map_err(|e| anyhow::anyhow!("--realtime-priority/--cpu: {e}"))?;
+    let profile = match (args.virtual_robot, args.noise) {
+        (true, VirtualNoise::Off) => SensorProfile::off(),
+        _ => SensorProfile::thesis(),
     };
+    let choices = loop_choices(args, &loaded)?;
+    let mut supervisor = build_supervisor(&loaded, &choices, &profile, args.max_tilt_deg)?;
+    if args.arm || args.virtual_robot {
+        if let crate::runtime::supervisor::Verdict::Refused(why) =
+            supervisor.command(DaemonCommand::Arm)
+        {
+            bail!("cannot arm: {why}");
+        }
+    }
+    let rate_hz = loaded.config.lqr.loop_rate_hz;
+    let period_ns = (1e9 / rate_hz).round() as u64;
+    let max_ticks = args.duration.map(|d| (d * rate_hz).round() as u64);
+    let stop = stop_on_signals()?;
+    let link = open_link(args, &loaded, &profile)?;
+    let noise = match (args.virtual_robot, args.noise) {
+        (false, _) => "robot",
+        (true, VirtualNoise::Off) => "off",
+        (true, VirtualNoise::Thesis) => "thesis",
+    };
+    let dt_s = 1.0 / rate_hz;
+    let summary = match link {
+        RunLink::Virtual(link) => {
+            let thread = LoopThread {
+                supervisor,
+                link,
+                period_ns,
+                max_ticks,
+                stop,
+                phase_lock: false,
+                realtime,
+                telemetry: None,
+                log: None,
+                commands: None,
+                accumulator: RunAccumulator::new(dt_s, true),
+            };
+            let r = join(thread.spawn()?)?;
+            summarize(&r, "virtual", None, &choices, &loaded, noise, args.seed)
+        }
+        RunLink::Serial(link, serial) => {
+            let thread = LoopThread {
+                supervisor,
+                link: *link,
+                period_ns,
+                max_ticks,
+                stop,
+                phase_lock: true,
+                realtime,
+                telemetry: None,
+                log: None,
+                commands: None,
+                accumulator: RunAccumulator::new(dt_s, false),
+            };
+            let r = join(thread.spawn()?)?;
+            let serial = serial_figures(serial, &r.link);
+            let s = summarize(&r, "serial", Some(serial), &choices, &loaded, noise, 0);
+            // Dropping the links sends a last "all motors off" and stops
+            // their threads.
+            drop(r);
+            s
+        }
+    };
+    for w in &summary.realtime_warnings {
+        eprintln!("bbr run: warning: {w}");
+    }
     match args.summary_json.as_deref() {
         Some("-") => println!("{}", serde_json::to_string_pretty(&summary)?),
         Some(path) => {
@@ -730,46 +855,19 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
         None => print_summary(&summary),
     }
-    match stopped {
-        Stop::Duration | Stop::Signal => Ok(ExitCode::SUCCESS),
-        Stop::Tilt(t) => {
-            bail!(
-                "stopped: the estimated tilt reached {t:.1} deg (limit {} deg)",
-                args.max_tilt_deg
-            )
-        }
-        Stop::Fault(f) => bail!("stopped: {f}"),
+    Ok(ExitCode::SUCCESS)
+}
+
+fn join<T>(h: std::thread::JoinHandle<Result<T>>) -> Result<T> {
+    match h.join() {
+        Ok(r) => r,
+        Err(_) => bail!("the loop thread panicked"),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn signed_time_arithmetic() {
-        let t = Instant::now();
-        let later = t + Duration::from_micros(5);
-        assert_eq!(signed_ns(later, t), 5000);
-        assert_eq!(signed_ns(t, later), -5000);
-        assert_eq!(shifted(t, 5000), later);
-        assert_eq!(shifted(later, -5000), t);
-    }
-
-    #[test]
-    fn lateness_percentiles() {
-        let mut t = Timing::new();
-        for us in 0..100 {
-            t.add_lateness(Duration::from_micros(us));
-        }
-        t.add_lateness(Duration::from_millis(20));
-        let s = t.summary(101);
-        // Upper bin edges: conservative by at most one bin (10 µs).
-        assert_eq!(s.lateness_p50_us, 60.0);
-        assert_eq!(s.lateness_p99_us, 100.0);
-        assert_eq!(s.late_over_1ms, 1);
-        assert!((s.lateness_max_us - 20_000.0).abs() < 1e-6);
-    }
 
     #[test]
     fn motor_ports_are_checked() {
@@ -798,5 +896,6 @@ mod tests {
         o.validate("motors.odrive").unwrap();
         let err = check_port("IMU", "/dev/bbr-no-such-port").unwrap_err();
         assert!(err.to_string().contains("/dev/bbr-no-such-port"), "{err}");
+        assert!(Cli::try_parse_from(["x", "--virtual", "--imu", "/a", "--motors", "/b"]).is_err());
     }
 }

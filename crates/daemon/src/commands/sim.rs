@@ -1,7 +1,7 @@
 //! `bbr sim`: the robot's control loop against the simulated robot.
 
 use super::model::ModelArgs;
-use crate::design::gains_file::{GainsFile, params_hash};
+use crate::design::gains_file::params_hash;
 use crate::runtime::assemble::LoopChoices;
 use crate::runtime::control_loop::ControllerKind;
 use crate::runtime::estimator::EstimatorKind;
@@ -16,7 +16,6 @@ use bbr_core::control::AllocationMethod;
 use bbr_core::control::qp_allocate::DEFAULT_YAW_WEIGHT;
 use bbr_plant::sensors::profile::SensorProfile;
 use clap::{Args, ValueEnum};
-use nalgebra::SMatrix;
 use std::path::PathBuf;
 
 /// The controller on the command line.
@@ -132,47 +131,6 @@ fn parse_to(text: &str) -> Result<[f64; 2]> {
     Ok([v[0], v[1]])
 }
 
-fn load_gains(
-    path: &PathBuf,
-    hash: &str,
-    kinematics: bbr_plant::Kinematics,
-    loop_rate_hz: f64,
-) -> Result<SMatrix<f64, 3, 10>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the gains file {}", path.display()))?;
-    let file: GainsFile =
-        toml::from_str(&text).with_context(|| format!("{}: not a gains file", path.display()))?;
-    if file.design.params_hash != hash {
-        bail!(
-            "{}: the gains were designed for other parameters (params_hash {} here, {} in the file); run `bbr gains` again",
-            path.display(),
-            hash,
-            file.design.params_hash
-        );
-    }
-    if file.design.kinematics != kinematics {
-        bail!(
-            "{}: the gains were designed on the {} kinematics, this run uses {}",
-            path.display(),
-            file.design.kinematics.name(),
-            kinematics.name()
-        );
-    }
-    if file.design.lqr.loop_rate_hz != loop_rate_hz {
-        bail!(
-            "{}: the gains are for a {} Hz loop, this one runs at {} Hz",
-            path.display(),
-            file.design.lqr.loop_rate_hz,
-            loop_rate_hz
-        );
-    }
-    let k = &file.gains.k_discrete;
-    if k.len() != 3 || k.iter().any(|r| r.len() != 10) {
-        bail!("{}: gains.k_discrete must be 3 rows of 10", path.display());
-    }
-    Ok(SMatrix::<f64, 3, 10>::from_fn(|i, j| k[i][j]))
-}
-
 fn print_summary(s: &Summary) {
     let opt =
         |v: Option<f64>, unit: &str| v.map_or("never".to_string(), |v| format!("{v:.2} {unit}"));
@@ -239,7 +197,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         SimController::None => ControllerKind::None,
     };
     let lqr_gains = match &args.gains {
-        Some(path) => Some(load_gains(
+        Some(path) => Some(crate::design::gains_file::load_gains(
             path,
             &params_hash(loaded.model.params()),
             loaded.model.kinematics(),

@@ -3,6 +3,7 @@
 //! that gains designed for another robot are refused.
 
 use super::lqr::{LqrConfig, LqrGains};
+use anyhow::Context;
 use bbr_plant::{Kinematics, ModelParams};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -103,6 +104,49 @@ impl GainsFile {
             toml::to_string(self)?
         ))
     }
+}
+
+/// Reads the discrete LQR gains of a `bbr gains` file and checks them
+/// against this run: the parameters' hash, the kinematics and the loop rate.
+pub fn load_gains(
+    path: &std::path::Path,
+    hash: &str,
+    kinematics: bbr_plant::Kinematics,
+    loop_rate_hz: f64,
+) -> anyhow::Result<nalgebra::SMatrix<f64, 3, 10>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the gains file {}", path.display()))?;
+    let file: GainsFile =
+        toml::from_str(&text).with_context(|| format!("{}: not a gains file", path.display()))?;
+    if file.design.params_hash != hash {
+        anyhow::bail!(
+            "{}: the gains were designed for other parameters (params_hash {} here, {} in the file); run `bbr gains` again",
+            path.display(),
+            hash,
+            file.design.params_hash
+        );
+    }
+    if file.design.kinematics != kinematics {
+        anyhow::bail!(
+            "{}: the gains were designed on the {} kinematics, this run uses {}",
+            path.display(),
+            file.design.kinematics.name(),
+            kinematics.name()
+        );
+    }
+    if file.design.lqr.loop_rate_hz != loop_rate_hz {
+        anyhow::bail!(
+            "{}: the gains are for a {} Hz loop, this one runs at {} Hz",
+            path.display(),
+            file.design.lqr.loop_rate_hz,
+            loop_rate_hz
+        );
+    }
+    let k = &file.gains.k_discrete;
+    if k.len() != 3 || k.iter().any(|r| r.len() != 10) {
+        anyhow::bail!("{}: gains.k_discrete must be 3 rows of 10", path.display());
+    }
+    Ok(nalgebra::SMatrix::<f64, 3, 10>::from_fn(|i, j| k[i][j]))
 }
 
 #[cfg(test)]

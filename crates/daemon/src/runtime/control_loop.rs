@@ -129,6 +129,15 @@ impl ControlLoop {
         self.law.kind()
     }
 
+    /// Scales the virtual torques of the last tick, which the estimator
+    /// takes as its model input at the next, by `factor`: the daemon's
+    /// safety state machine passes only this share of them (0 unless
+    /// balancing, ramped in), so the estimator learns what reached the
+    /// wheels.
+    pub fn scale_applied_torque(&mut self, factor: f64) {
+        self.last_tau_virtual_nm *= factor;
+    }
+
     /// Puts `law` in place of the control law in use and returns the old
     /// one; the estimator and the filters keep their state (the daemon's
     /// switch of controller, and its replay).

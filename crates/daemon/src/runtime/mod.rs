@@ -5,9 +5,17 @@
 pub mod assemble;
 pub mod clock;
 pub mod control_loop;
+pub mod daemon_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
 pub mod loop_record;
+pub mod loop_thread;
+pub mod pacer;
+pub mod reference_plan;
+pub mod rt_setup;
 pub mod safety;
 pub mod serial_link;
+pub mod supervisor;
+pub mod timing_stats;
+pub mod virtual_link;

@@ -126,6 +126,10 @@ pub struct SafetyLimits {
     pub overrun_streak: u32,
     /// Largest allowed |measured − commanded| current \[A\] (default 1 A).
     pub current_mismatch_a: f64,
+    /// Ticks in a row a current mismatch must last to be a fault (default
+    /// 5, 25 ms: the current loop's lag and the transport delay make
+    /// single-tick mismatches on a noisy torque).
+    pub current_mismatch_ticks: u32,
 }
 
 impl Default for SafetyLimits {
@@ -135,6 +139,7 @@ impl Default for SafetyLimits {
             ramp_s: 1.0,
             overrun_streak: 5,
             current_mismatch_a: 1.0,
+            current_mismatch_ticks: 5,
         }
     }
 }
@@ -163,6 +168,7 @@ pub struct Safety {
     fault: Option<FaultReason>,
     balancing_s: f64,
     overruns_in_a_row: u32,
+    mismatches_in_a_row: u32,
 }
 
 impl Safety {
@@ -175,6 +181,7 @@ impl Safety {
             fault: None,
             balancing_s: 0.0,
             overruns_in_a_row: 0,
+            mismatches_in_a_row: 0,
         }
     }
 
@@ -217,6 +224,16 @@ impl Safety {
         } else {
             0
         };
+        let mismatch = f.currents_a.and_then(|(commanded, measured)| {
+            (0..3)
+                .find(|&i| (commanded[i] - measured[i]).abs() > self.limits.current_mismatch_a)
+                .map(|i| (i, commanded[i], measured[i]))
+        });
+        self.mismatches_in_a_row = if mismatch.is_some() {
+            self.mismatches_in_a_row + 1
+        } else {
+            0
+        };
         if matches!(self.mode, Mode::Armed | Mode::Balancing) {
             let finite = f.tilt_rad.is_finite() && command_nm.iter().all(|v| v.is_finite());
             if !finite {
@@ -237,14 +254,12 @@ impl Safety {
                     tilt_rad: f.tilt_rad,
                     limit_rad: self.limits.tilt_limit_rad,
                 });
-            } else if let Some((commanded, measured)) = f.currents_a {
-                if let Some(wheel) = (0..3)
-                    .find(|&i| (commanded[i] - measured[i]).abs() > self.limits.current_mismatch_a)
-                {
+            } else if let Some((wheel, commanded_a, measured_a)) = mismatch {
+                if self.mismatches_in_a_row >= self.limits.current_mismatch_ticks {
                     self.trip(FaultReason::CurrentMismatch {
                         wheel,
-                        commanded_a: commanded[wheel],
-                        measured_a: measured[wheel],
+                        commanded_a,
+                        measured_a,
                     });
                 }
             }
@@ -320,7 +335,7 @@ mod tests {
     #[test]
     fn every_fault_zeroes_the_torque_in_the_same_tick_with_its_reason() {
         let tau = Vector3::new(1.0, 1.0, 1.0);
-        let cases: [(TickFindings, Vector3<f64>, &str); 6] = [
+        let cases: [(TickFindings, Vector3<f64>, &str); 5] = [
             (
                 TickFindings {
                     tilt_rad: 0.4,
@@ -346,14 +361,6 @@ mod tests {
                 "motor fault bits 0x0004",
             ),
             (
-                TickFindings {
-                    currents_a: Some((Vector3::new(1.0, 1.0, 1.0), Vector3::new(1.0, 3.0, 1.0))),
-                    ..Default::default()
-                },
-                tau,
-                "wheel 2 current 3.00 A, commanded 1.00 A",
-            ),
-            (
                 TickFindings::default(),
                 Vector3::new(f64::NAN, 0.0, 0.0),
                 "a NaN or infinity in the estimate or the command",
@@ -376,6 +383,28 @@ mod tests {
             // Zero from then on, even when all is well again.
             assert_eq!(s.tick(&TickFindings::default(), &tau), Vector3::zeros());
         }
+        // A current mismatch is a fault once it has lasted 5 ticks.
+        let mismatch = TickFindings {
+            currents_a: Some((Vector3::new(1.0, 1.0, 1.0), Vector3::new(1.0, 3.0, 1.0))),
+            ..Default::default()
+        };
+        let mut s = balancing();
+        for _ in 0..4 {
+            s.tick(&mismatch, &tau);
+        }
+        s.tick(&TickFindings::default(), &tau);
+        for _ in 0..4 {
+            assert_ne!(
+                s.tick(&mismatch, &tau),
+                Vector3::zeros(),
+                "a streak restarts"
+            );
+        }
+        assert_eq!(s.tick(&mismatch, &tau), Vector3::zeros());
+        assert_eq!(
+            s.fault().unwrap().to_string(),
+            "wheel 2 current 3.00 A, commanded 1.00 A"
+        );
         let mut s = balancing();
         for i in 0..5 {
             let out = s.tick(

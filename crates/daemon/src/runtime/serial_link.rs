@@ -11,6 +11,7 @@
 
 use super::frame::{MAX_GYRO_SAMPLES, SensorFrame};
 use super::link::RobotLink;
+use super::loop_record::LinkStatus;
 use bbr_io::{
     ImuReading, ImuSource, LinkHealth, MotorFeedbackSource, MotorSink, SendError, TorqueCommand,
 };
@@ -53,6 +54,7 @@ pub struct SerialLink<I, M> {
     imu: I,
     motors: M,
     start: Instant,
+    start_monotonic_ns: u64,
     buf: [ImuReading; MAX_GYRO_SAMPLES],
     last_gyro: Vector3<f64>,
     last_accel: Vector3<f64>,
@@ -64,6 +66,10 @@ pub struct SerialLink<I, M> {
     rad_per_count: Option<f64>,
     enable: [bool; 3],
     stats: SerialLinkStats,
+    motor_fault_bits: u32,
+    measured_current_a: Option<Vector3<f64>>,
+    last_command_nm: Vector3<f64>,
+    torque_constant_nm_a: Option<f64>,
 }
 
 impl<I, M> SerialLink<I, M>
@@ -75,10 +81,13 @@ where
     /// `counts_per_rev` (the encoders' counts per wheel turn, where the
     /// backend has counts) only fills [`SensorFrame::encoder_counts`].
     pub fn new(imu: I, motors: M, start: Instant, counts_per_rev: Option<f64>) -> Self {
+        let start_monotonic_ns = super::pacer::monotonic_now_ns()
+            .saturating_sub(Instant::now().saturating_duration_since(start).as_nanos() as u64);
         Self {
             imu,
             motors,
             start,
+            start_monotonic_ns,
             buf: [ImuReading::default(); MAX_GYRO_SAMPLES],
             last_gyro: Vector3::zeros(),
             last_accel: SensorFrame::default().accel_m_s2,
@@ -92,7 +101,19 @@ where
                 .map(|c| std::f64::consts::TAU / c),
             enable: [true; 3],
             stats: SerialLinkStats::default(),
+            motor_fault_bits: 0,
+            measured_current_a: None,
+            last_command_nm: Vector3::zeros(),
+            torque_constant_nm_a: None,
         }
+    }
+
+    /// The wheel torque per motor current \[N m/A\], so that the link can
+    /// report the commanded current beside the measured one (the safety
+    /// state machine's current check); without it no currents are reported.
+    pub fn with_torque_constant(mut self, nm_per_a: f64) -> Self {
+        self.torque_constant_nm_a = Some(nm_per_a).filter(|k| k.is_finite() && *k > 0.0);
+        self
     }
 
     /// The counters so far.
@@ -184,6 +205,13 @@ where
                 }
                 self.last_feedback_seq = Some(id);
                 self.wheel_angle_rad = Vector3::from(r.wheel_angle_rad);
+                self.motor_fault_bits = r
+                    .wheel_faults
+                    .iter()
+                    .fold(r.board_faults, |acc, &f| acc | f);
+                self.measured_current_a = r
+                    .current_a
+                    .map(|c| Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2])));
                 if r.wheel_faults.iter().any(|&f| f != 0) || r.board_faults != 0 {
                     self.stats.ticks_with_motor_faults += 1;
                     self.stats.last_motor_faults = (r.wheel_faults, r.board_faults);
@@ -216,7 +244,44 @@ where
         frame
     }
 
+    fn status(&mut self) -> LinkStatus {
+        let now = Instant::now();
+        let silent_sensor = if self.imu.health(now).fault.is_some() {
+            Some("imu")
+        } else if self.motors.health(now).fault.is_some() {
+            Some("motors")
+        } else {
+            None
+        };
+        let currents_a = match (self.torque_constant_nm_a, self.measured_current_a) {
+            (Some(k), Some(measured)) => Some((self.last_command_nm / k, measured)),
+            _ => None,
+        };
+        LinkStatus {
+            silent_sensor,
+            motor_fault_bits: self.motor_fault_bits,
+            currents_a,
+        }
+    }
+
+    fn newest_sample_monotonic_ns(&self) -> Option<u64> {
+        // `Instant` reads CLOCK_MONOTONIC on Linux: its offset from `start`
+        // plus the start's own reading.
+        self.newest_sample_at.map(|at| {
+            let since = at.saturating_duration_since(self.start).as_nanos() as u64;
+            self.start_monotonic_ns.saturating_add(since)
+        })
+    }
+
+    fn release(&mut self) {
+        self.last_command_nm = Vector3::zeros();
+        if SerialLink::release(self).is_err() {
+            self.stats.commands_disconnected += 1;
+        }
+    }
+
     fn actuate(&mut self, wheel_nm: &Vector3<f64>) {
+        self.last_command_nm = *wheel_nm;
         let cmd = TorqueCommand {
             torque_nm: [wheel_nm[0] as f32, wheel_nm[1] as f32, wheel_nm[2] as f32],
             enable: self.enable,

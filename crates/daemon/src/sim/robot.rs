@@ -198,6 +198,11 @@ impl SimRobot {
         self.last_motor.torque_nm
     }
 
+    /// The wheel currents the motor drivers measured over the last tick \[A\].
+    pub fn measured_current_a(&self) -> Vector3<f64> {
+        self.last_motor.current_measured_a
+    }
+
     /// Simulated time \[ns\].
     pub fn t_ns(&self) -> u64 {
         self.t_ns

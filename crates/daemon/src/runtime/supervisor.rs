@@ -1,0 +1,255 @@
+//! The daemon's tick: the control loop of `bbr sim` ([`ControlLoop`]) under
+//! the safety state machine, with the commands of other processes (arm,
+//! disarm, reset, go to, trajectory, controller) and the reference they
+//! set. No clock and no I/O: the loop driver hands it each tick's frame,
+//! link status and timing, so it runs the same on the simulated clock and
+//! on the robot, and allocates nothing.
+
+use super::control_loop::{ControlLoop, ControllerKind, Law};
+use super::frame::SensorFrame;
+use super::loop_record::{LinkStatus, LoopRecord, TickTiming};
+use super::reference_plan::{MAX_WAYPOINTS, ReferencePlan};
+use super::safety::{Mode, Refusal, Request, Safety, TickFindings};
+use bbr_core::control::StateVector;
+use nalgebra::Vector3;
+
+/// A command from another process. Fixed-size and `Copy` (a trajectory's
+/// waypoints inline), so that it crosses the lock-free queue to the loop
+/// without an allocation.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DaemonCommand {
+    /// Idle or stopped → armed (balancing starts at the next tick within the
+    /// tilt limit).
+    Arm,
+    /// Armed or balancing → stopped (zero torque).
+    Disarm,
+    /// Fault → idle.
+    Reset,
+    /// Move to (x, y) \[m\] (while balancing).
+    Goto {
+        /// \[m\]
+        x_m: f64,
+        /// \[m\]
+        y_m: f64,
+    },
+    /// Move through the first `count` waypoints \[m\] (while balancing).
+    Trajectory {
+        /// The waypoints (x, y) \[m\].
+        points_m: [[f64; 2]; MAX_WAYPOINTS],
+        /// How many are set.
+        count: usize,
+    },
+    /// Use this controller (not while balancing).
+    Controller(ControllerKind),
+}
+
+/// The answer to a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Taken, in this tick.
+    Accepted,
+    /// Refused, and why.
+    Refused(&'static str),
+}
+
+/// The controllers a daemon can switch between.
+const KINDS: [ControllerKind; 3] = [
+    ControllerKind::Lqr,
+    ControllerKind::Siso,
+    ControllerKind::None,
+];
+
+fn slot(kind: ControllerKind) -> Option<usize> {
+    KINDS.iter().position(|&k| k == kind)
+}
+
+/// The estimate's tilt from the vertical \[rad\].
+pub fn tilt_rad(estimate: &StateVector) -> f64 {
+    (estimate[2].cos() * estimate[3].cos())
+        .clamp(-1.0, 1.0)
+        .acos()
+}
+
+/// The supervised loop.
+pub struct Supervisor {
+    control: ControlLoop,
+    spare_laws: [Option<Law>; KINDS.len()],
+    safety: Safety,
+    reference: ReferencePlan,
+    last_estimate: StateVector,
+    tick: u64,
+    t_ns: u64,
+}
+
+impl Supervisor {
+    /// A supervisor in idle over `control`, with the other controllers it
+    /// may switch to (`spare_laws`; a kind not among them is refused).
+    pub fn new(
+        control: ControlLoop,
+        spare_laws: impl IntoIterator<Item = Law>,
+        safety: Safety,
+        reference: ReferencePlan,
+    ) -> Self {
+        let mut spare: [Option<Law>; KINDS.len()] = Default::default();
+        for law in spare_laws {
+            if let Some(i) = slot(law.kind()) {
+                if law.kind() != control.controller() {
+                    spare[i] = Some(law);
+                }
+            }
+        }
+        Self {
+            control,
+            spare_laws: spare,
+            safety,
+            reference,
+            last_estimate: StateVector::zeros(),
+            tick: 0,
+            t_ns: 0,
+        }
+    }
+
+    /// The safety mode.
+    pub fn mode(&self) -> Mode {
+        self.safety.mode()
+    }
+
+    /// The controller in use.
+    pub fn controller(&self) -> ControllerKind {
+        self.control.controller()
+    }
+
+    /// The ticks run so far.
+    pub fn ticks(&self) -> u64 {
+        self.tick
+    }
+
+    fn refusal(r: Refusal) -> &'static str {
+        match r {
+            Refusal::InFault => "not while in fault: reset first",
+            Refusal::WrongMode(Mode::Idle) => "not in idle",
+            Refusal::WrongMode(Mode::Armed) => "already armed",
+            Refusal::WrongMode(Mode::Balancing) => "already balancing",
+            Refusal::WrongMode(Mode::Stopped) => "already stopped",
+            Refusal::WrongMode(Mode::Fault) => "not in fault",
+        }
+    }
+
+    /// Takes a command; it acts from this tick on.
+    pub fn command(&mut self, c: DaemonCommand) -> Verdict {
+        let request = |s: &mut Self, r: Request| match s.safety.request(r) {
+            Ok(_) => Verdict::Accepted,
+            Err(e) => Verdict::Refused(Self::refusal(e)),
+        };
+        match c {
+            DaemonCommand::Arm => request(self, Request::Arm),
+            DaemonCommand::Disarm => request(self, Request::Disarm),
+            DaemonCommand::Reset => request(self, Request::Reset),
+            DaemonCommand::Goto { .. } | DaemonCommand::Trajectory { .. }
+                if self.safety.mode() != Mode::Balancing =>
+            {
+                Verdict::Refused("only while balancing: arm first")
+            }
+            DaemonCommand::Goto { x_m, y_m } => match self.reference.goto(self.t_ns, [x_m, y_m]) {
+                Ok(()) => Verdict::Accepted,
+                Err(_) => Verdict::Refused("the target is not a finite point"),
+            },
+            DaemonCommand::Trajectory { points_m, count } => {
+                if count == 0 || count > MAX_WAYPOINTS {
+                    return Verdict::Refused("a trajectory has 1 to 32 waypoints");
+                }
+                match self.reference.trajectory(self.t_ns, &points_m[..count]) {
+                    Ok(()) => Verdict::Accepted,
+                    Err(_) => Verdict::Refused("a waypoint is not a finite point"),
+                }
+            }
+            DaemonCommand::Controller(kind) => {
+                if matches!(self.safety.mode(), Mode::Armed | Mode::Balancing) {
+                    return Verdict::Refused("not while armed or balancing: disarm first");
+                }
+                if kind == self.control.controller() {
+                    return Verdict::Accepted;
+                }
+                let Some(i) = slot(kind) else {
+                    return Verdict::Refused("this controller is not available in the daemon");
+                };
+                match self.spare_laws[i].take() {
+                    Some(law) => {
+                        let old = self.control.replace_law(law);
+                        if let Some(j) = slot(old.kind()) {
+                            self.spare_laws[j] = Some(old);
+                        }
+                        Verdict::Accepted
+                    }
+                    None => Verdict::Refused("this controller was not built at start"),
+                }
+            }
+        }
+    }
+
+    /// One tick at `t_ns`: estimate, control, allocate, then the safety
+    /// state machine, which passes the torques only while balancing.
+    pub fn tick(
+        &mut self,
+        t_ns: u64,
+        frame: &SensorFrame,
+        link: &LinkStatus,
+        timing: &TickTiming,
+    ) -> LoopRecord {
+        self.t_ns = t_ns;
+        // Out of balancing the reference follows the robot, so that
+        // balancing starts where the robot stands, at its heading.
+        if self.safety.mode() != Mode::Balancing {
+            let e = &self.last_estimate;
+            self.reference.hold([e[0], e[1]], e[4]);
+        }
+        let reference = self.reference.sample(t_ns);
+        let output = self.control.tick(frame, &reference, &StateVector::zeros());
+        let tilt = tilt_rad(&output.estimate);
+        let proposed = if output.non_finite {
+            Vector3::repeat(f64::NAN)
+        } else {
+            output.wheel_nm
+        };
+        let findings = TickFindings {
+            tilt_rad: tilt,
+            silent_sensor: link.silent_sensor,
+            motor_fault_bits: link.motor_fault_bits,
+            currents_a: link.currents_a,
+            overran: timing.overran,
+        };
+        let was_balancing = self.safety.mode() == Mode::Balancing;
+        let mut command_nm = self.safety.tick(&findings, &proposed);
+        if !command_nm.iter().all(|v| v.is_finite()) {
+            command_nm = Vector3::zeros();
+        }
+        let ramp = self.safety.ramp();
+        // The estimator's model input is the torque that reaches the wheels.
+        self.control.scale_applied_torque(ramp);
+        if output.estimate.iter().all(|v| v.is_finite()) {
+            self.last_estimate = output.estimate;
+        }
+        if !was_balancing && self.safety.mode() == Mode::Balancing {
+            let e = &self.last_estimate;
+            self.reference.hold([e[0], e[1]], e[4]);
+        }
+        let record = LoopRecord {
+            tick: self.tick,
+            t_ns,
+            frame: *frame,
+            reference,
+            controller: self.control.controller(),
+            output,
+            command_nm,
+            ramp,
+            mode: self.safety.mode(),
+            fault: self.safety.fault(),
+            link: *link,
+            timing: *timing,
+            log_dropped: 0,
+        };
+        self.tick += 1;
+        record
+    }
+}
