@@ -150,7 +150,8 @@ fn balance(vr_args: &[&str], run_args: &[&str], d: f64) -> (Value, Value) {
     let t0 = Instant::now();
     let out = Command::new(BBR)
         .args(["run", "--imu", &imu, "--motors", &motors.join(",")])
-        .args(["--duration", &format!("{d}"), "--summary-json", "-"])
+        .args(["--arm", "--no-telemetry", "--duration", &format!("{d}")])
+        .args(["--summary-json", "-"])
         .args(["--realtime-priority", REALTIME_PRIORITY])
         .args(["--link-timeout-ms", LINK_TIMEOUT_MS])
         .args(run_args)
@@ -200,7 +201,13 @@ fn check_balanced(summary: &Value, report: &Value, d: f64) {
     assert!(peak < 2.0, "true tilt peaked at {peak:.3} deg");
     // The loop saw almost every IMU sample (a loaded 2-core machine may
     // make it miss a few).
-    let without = f(summary, "ticks_without_imu");
+    assert_eq!(summary["final_mode"], "balancing", "{summary}");
+    assert_eq!(
+        summary["faults"].as_array().map(Vec::len),
+        Some(0),
+        "{summary}"
+    );
+    let without = f(&summary["serial"], "ticks_without_imu");
     assert!(
         without < 0.05 * ticks,
         "{without} of {ticks} ticks without IMU"
@@ -210,9 +217,9 @@ fn check_balanced(summary: &Value, report: &Value, d: f64) {
          {without} ticks without an IMU sample, {} deadlines missed, lateness p99 {} us; \
          watchdog {} trips ({} s)",
         f(report, "rms_tilt_deg"),
-        f(summary, "peak_estimated_tilt_deg"),
-        summary["deadlines"]["missed"],
-        summary["deadlines"]["lateness_p99_us"],
+        f(summary, "peak_tilt_deg"),
+        summary["missed_ticks"],
+        summary["wake_latency_p99_us"],
         report["watchdog_trips"],
         report["watchdog_s"],
     );
@@ -224,8 +231,8 @@ fn the_loop_balances_the_virtual_robot_over_ptys() {
     let (summary, report) = balance(&[], &[], d);
     check_balanced(&summary, &report, d);
     assert_eq!(report["commands_dropped"], 0, "{report}");
-    assert_eq!(summary["imu_link"]["dropped"], 0, "{summary}");
-    assert_eq!(summary["motor_link"]["dropped"], 0, "{summary}");
+    assert_eq!(summary["serial"]["imu_link"]["dropped"], 0, "{summary}");
+    assert_eq!(summary["serial"]["motor_link"]["dropped"], 0, "{summary}");
 }
 
 #[test]
@@ -233,7 +240,7 @@ fn the_loop_balances_the_virtual_robot_on_odrives() {
     let d = (duration_s() / 3.0).max(5.0);
     let (summary, report) = balance(&["--motors", "odrive"], &["--motor-driver", "odrive"], d);
     check_balanced(&summary, &report, d);
-    assert_eq!(summary["motor_driver"], "odrive");
+    assert_eq!(summary["serial"]["motor_driver"], "odrive");
 }
 
 #[test]

@@ -125,14 +125,13 @@ impl Supervisor {
         self.tick
     }
 
-    fn refusal(r: Refusal) -> &'static str {
-        match r {
-            Refusal::InFault => "not while in fault: reset first",
-            Refusal::WrongMode(Mode::Idle) => "not in idle",
-            Refusal::WrongMode(Mode::Armed) => "already armed",
-            Refusal::WrongMode(Mode::Balancing) => "already balancing",
-            Refusal::WrongMode(Mode::Stopped) => "already stopped",
-            Refusal::WrongMode(Mode::Fault) => "not in fault",
+    fn refusal(request: Request, r: Refusal) -> &'static str {
+        match (request, r) {
+            (_, Refusal::InFault) => "not while in fault: reset first",
+            (Request::Reset, _) => "not in fault: nothing to reset",
+            (Request::Arm, Refusal::WrongMode(Mode::Armed)) => "already armed",
+            (Request::Arm, Refusal::WrongMode(_)) => "already balancing",
+            (Request::Disarm, _) => "not armed",
         }
     }
 
@@ -140,7 +139,7 @@ impl Supervisor {
     pub fn command(&mut self, c: DaemonCommand) -> Verdict {
         let request = |s: &mut Self, r: Request| match s.safety.request(r) {
             Ok(_) => Verdict::Accepted,
-            Err(e) => Verdict::Refused(Self::refusal(e)),
+            Err(e) => Verdict::Refused(Self::refusal(r, e)),
         };
         match c {
             DaemonCommand::Arm => request(self, Request::Arm),
