@@ -187,6 +187,117 @@ fn bbr_run_names_a_missing_port_from_the_config_and_needs_ports() {
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no serial ports"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no robot: give --virtual"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_daemon_sections_are_checked_field_by_field() {
+    for (field, value, needle) in [
+        (
+            "max_tilt_deg",
+            "95.0",
+            "safety.max_tilt_deg = 95: must be in (0, 90)",
+        ),
+        ("ramp_s", "-1.0", "safety.ramp_s = -1: must be in [0, 10]"),
+        (
+            "overrun_streak",
+            "0",
+            "safety.overrun_streak = 0: must be at least 1",
+        ),
+        (
+            "current_mismatch_ticks",
+            "0",
+            "safety.current_mismatch_ticks = 0",
+        ),
+        (
+            "estimator",
+            "\"truth\"",
+            "controller.estimator = truth: the true state exists only in simulation",
+        ),
+        (
+            "priority",
+            "120",
+            "realtime.priority = 120: must be 0 (off) to 99",
+        ),
+        ("spin_us", "5000", "realtime.spin_us = 5000"),
+        (
+            "flush_interval_ms",
+            "5000",
+            "logging.flush_interval_ms = 5000: must be 10 to 1000",
+        ),
+        ("queue_len", "1", "logging.queue_len = 1"),
+        ("instance", "\"a b\"", "telemetry.instance = a b"),
+        ("kind", "\"pid\"", "unknown variant `pid`"),
+    ] {
+        let msg = message(&with(field, value));
+        assert!(msg.contains(needle), "{field}: {msg}");
+    }
+    let yaw = with("allocation", "\"clip\"\nyaw_weight = 3.0");
+    assert!(message(&yaw).contains("controller.yaw_weight = 3: needs allocation = \"qp\""));
+    let unknown = SHIPPED.replace("[safety]", "[safety]\nmax_tilt = 3");
+    let msg = message(&unknown);
+    assert!(msg.contains("unknown field `max_tilt`"), "{msg}");
+}
+
+#[test]
+fn bbr_config_check_validates_a_file_without_running() {
+    let dir = std::env::temp_dir().join(format!("bbr-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.toml");
+    std::fs::write(&good, SHIPPED).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["config", "check"])
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("good.toml: ok"));
+    // A gains file designed for other parameters is refused by name.
+    let gains = dir.join("gains.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["gains", "--out"])
+        .arg(&gains)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let with_gains = SHIPPED.replace("[controller]", "[controller]\ngains_file = \"gains.toml\"");
+    let ok = dir.join("with-gains.toml");
+    std::fs::write(&ok, &with_gains).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["config", "check"])
+        .arg(&ok)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let heavier = dir.join("heavier.toml");
+    std::fs::write(
+        &heavier,
+        with_gains.replace("m_b1_kg = 6.2", "m_b1_kg = 7.0"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_bbr"))
+        .args(["config", "check"])
+        .arg(&heavier)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("gains.toml: the gains were designed for other parameters"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,6 +1,7 @@
 //! The command line: one module per command group.
 
 pub mod analyze;
+pub mod config_check;
 pub mod design;
 pub mod gains;
 pub mod model;
@@ -36,8 +37,11 @@ pub enum Command {
     /// Robustness of the designed controllers to parameter changes (chapter 6).
     #[command(subcommand)]
     Analyze(analyze::AnalyzeCommand),
-    /// Runs the control loop over the robot's serial lines in real time (a minimal daemon).
+    /// The daemon: the loop in real time on the robot (or --virtual), with safety, telemetry and logs.
     Run(Box<run::RunArgs>),
+    /// Configuration files: `bbr config check FILE` validates one.
+    #[command(subcommand)]
+    Config(config_check::ConfigCommand),
     /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
 }
@@ -52,5 +56,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(args) => sim::run(&args),
         Command::Run(args) => run::run(&args),
         Command::VirtualRobot(args) => virtual_robot::run(&args),
+        Command::Config(cmd) => config_check::run(&cmd),
     }
 }
