@@ -202,7 +202,7 @@ impl Default for RealtimeSection {
             priority: 0,
             cpu: None,
             mlockall: true,
-            spin_us: 50,
+            spin_us: 200,
         }
     }
 }
