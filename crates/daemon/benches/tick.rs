@@ -1,0 +1,90 @@
+//! One whole tick of the daemon's loop, as `bbr run` runs it: estimate,
+//! control, filter, allocate and the safety state machine (the
+//! `Supervisor`), then the record handed to telemetry and to the log's
+//! queue. The frames are recorded beforehand from the simulated robot, so
+//! the plant's own integration is not in the figure. Target: under 5 µs.
+
+use bbr_daemon::commands::model::Loaded;
+use bbr_daemon::commands::run::build_supervisor;
+use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
+use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::estimator::EstimatorKind;
+use bbr_daemon::runtime::frame::SensorFrame;
+use bbr_daemon::runtime::link::RobotLink;
+use bbr_daemon::runtime::loop_record::{LinkStatus, TickTiming};
+use bbr_daemon::runtime::supervisor::{DaemonCommand, Supervisor};
+use bbr_daemon::runtime::virtual_link::VirtualLink;
+use bbr_daemon::sim::robot::SimRobot;
+use bbr_plant::BallBot;
+use bbr_plant::model3d::State;
+use bbr_plant::sensors::profile::SensorProfile;
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+const FRAMES: usize = 2000;
+
+fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, LinkStatus)>)> {
+    let config = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).ok()?;
+    let params = config.robot_params().ok()?;
+    let model = BallBot::new(params.model, config.model.kinematics);
+    let loaded = Loaded {
+        config,
+        params,
+        model,
+    };
+    let profile = SensorProfile::thesis();
+    let choices = LoopChoices {
+        estimator,
+        ..LoopChoices::default()
+    };
+    let mut recorder = build_supervisor(&loaded, &choices, &profile, None).ok()?;
+    recorder.command(DaemonCommand::Arm);
+    let robot = SimRobot::new(
+        loaded.params.model,
+        loaded.model.kinematics(),
+        &profile,
+        1,
+        State::zeros(),
+        200.0,
+    )
+    .ok()?;
+    let mut link = VirtualLink::new(
+        robot,
+        profile.motor.wheel_torque_constant_nm_a,
+        profile.motor.delay_samples,
+    );
+    let mut frames = Vec::with_capacity(FRAMES);
+    for k in 0..FRAMES as u64 {
+        let frame = link.sense();
+        let status = link.status();
+        let r = recorder.tick(k * 5_000_000, &frame, &status, &TickTiming::default());
+        link.actuate(&r.command_nm);
+        frames.push((frame, status));
+    }
+    let mut sup = build_supervisor(&loaded, &choices, &profile, None).ok()?;
+    sup.command(DaemonCommand::Arm);
+    Some((sup, frames))
+}
+
+fn tick(c: &mut Criterion) {
+    let mut group = c.benchmark_group("daemon_tick");
+    for estimator in [EstimatorKind::Complementary, EstimatorKind::Kalman] {
+        let Some((mut sup, frames)) = setup(estimator) else {
+            return;
+        };
+        let mut i = 0usize;
+        let mut t_ns = 0u64;
+        group.bench_function(format!("supervised tick ({})", estimator.name()), |b| {
+            b.iter(|| {
+                let (frame, status) = &frames[i % FRAMES];
+                i += 1;
+                t_ns += 5_000_000;
+                black_box(sup.tick(t_ns, frame, status, &TickTiming::default()))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, tick);
+criterion_main!(benches);
