@@ -300,6 +300,7 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
             at: vec![
                 (AT + 100, DaemonCommand::Arm),
                 (AT + 101, DaemonCommand::Reset),
+                (AT + 102, DaemonCommand::Arm),
             ],
             ..Default::default()
         };
@@ -312,6 +313,9 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
             |tick, link| {
                 if tick == AT {
                     link.inject(injection);
+                }
+                if tick == AT + 90 {
+                    link.inject(None);
                 }
             },
         );
@@ -339,9 +343,10 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
             _ => assert_eq!(delay, 0, "{kind}"),
         }
         assert!(
-            recs[first..]
+            recs[first..(AT + 102) as usize]
                 .iter()
-                .all(|r| r.command_nm == Vector3::zeros())
+                .all(|r| r.command_nm == Vector3::zeros()),
+            "{kind}: zero until armed again"
         );
         assert_eq!(cap.logged[first].fault, r.fault, "the log has it too");
         // Arm is refused in fault; reset is taken.
@@ -351,7 +356,18 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
             "{kind}"
         );
         assert_eq!(script.answers[1].1, Verdict::Accepted, "{kind}");
-        assert_eq!(recs.last().unwrap().mode, Mode::Idle, "{kind}");
+        assert_eq!(recs[(AT + 101) as usize].mode, Mode::Idle, "{kind}");
+        // After the reset the loop balances again: the estimator, which a
+        // NaN had poisoned, starts afresh. (The pushed robot has fallen: it
+        // stays armed, waiting to be within the tilt limit.)
+        assert_eq!(script.answers[2].1, Verdict::Accepted, "{kind}");
+        let end = recs.last().unwrap();
+        if kind == "tilt_limit" {
+            assert_eq!(end.mode, Mode::Armed, "{kind}");
+        } else {
+            assert_eq!(end.mode, Mode::Balancing, "{kind}: {:?}", end.fault);
+            assert!(end.output.estimate.iter().all(|v| v.is_finite()), "{kind}");
+        }
     }
 
     // An overrun streak: from 1 s on, each tick's work takes 6 ms.

@@ -45,6 +45,25 @@ pub enum Law {
     None,
 }
 
+impl Clone for Law {
+    fn clone(&self) -> Self {
+        match self {
+            Law::Lqr(l) => Law::Lqr(*l),
+            Law::Siso(l) => Law::Siso(l.clone()),
+            Law::None => Law::None,
+        }
+    }
+
+    /// In place, without an allocation when both are the same controller
+    /// (the daemon's reset runs in the tick).
+    fn clone_from(&mut self, source: &Self) {
+        match (self, source) {
+            (Law::Siso(a), Law::Siso(b)) => a.clone_from(b),
+            (this, source) => *this = source.clone(),
+        }
+    }
+}
+
 impl Law {
     /// Which controller this is.
     pub fn kind(&self) -> ControllerKind {
@@ -91,6 +110,7 @@ pub fn to_heading_frame(v: &StateVector, yaw_rad: f64) -> StateVector {
 }
 
 /// The control loop.
+#[derive(Clone)]
 pub struct ControlLoop {
     estimator: Estimator,
     law: Law,
@@ -124,6 +144,11 @@ impl ControlLoop {
         self.ticks
     }
 
+    /// The control law in use.
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
     /// The controller in use.
     pub fn controller(&self) -> ControllerKind {
         self.law.kind()
@@ -136,6 +161,26 @@ impl ControlLoop {
     /// wheels.
     pub fn scale_applied_torque(&mut self, factor: f64) {
         self.last_tau_virtual_nm *= factor;
+    }
+
+    /// Restores the estimator, the torque filter and the law (when `pristine`
+    /// runs the same controller) to `pristine`'s state: the daemon's reset,
+    /// after which a NaN that poisoned a filter is gone. Allocates nothing.
+    pub fn reset_from(&mut self, pristine: &ControlLoop) {
+        self.estimator = pristine.estimator;
+        self.torque_filter = pristine.torque_filter;
+        self.last_tau_virtual_nm = Vector3::zeros();
+        if self.law.kind() == pristine.law.kind() {
+            self.law.clone_from(&pristine.law);
+        }
+    }
+
+    /// Restores the law to `pristine` (of the same controller; otherwise
+    /// nothing changes). Allocates nothing.
+    pub fn reset_law_from(&mut self, pristine: &Law) {
+        if self.law.kind() == pristine.kind() {
+            self.law.clone_from(pristine);
+        }
     }
 
     /// Puts `law` in place of the control law in use and returns the old

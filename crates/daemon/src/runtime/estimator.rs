@@ -71,13 +71,15 @@ pub struct EstimatorSetup {
 }
 
 #[allow(clippy::large_enum_variant)] // built once
+#[derive(Clone, Copy)]
 enum Attitude {
     Truth,
     Complementary(ComplementaryFilter),
     Kalman(AttitudeEkf),
 }
 
-/// The estimator.
+/// The estimator (heap-free: copying it allocates nothing).
+#[derive(Clone, Copy)]
 pub struct Estimator {
     kind: EstimatorKind,
     attitude: Attitude,

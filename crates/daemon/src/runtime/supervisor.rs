@@ -74,7 +74,11 @@ pub fn tilt_rad(estimate: &StateVector) -> f64 {
 /// The supervised loop.
 pub struct Supervisor {
     control: ControlLoop,
+    /// The loop as built, for a reset.
+    pristine: ControlLoop,
     spare_laws: [Option<Law>; KINDS.len()],
+    /// Every law as built, for a reset.
+    pristine_laws: [Option<Law>; KINDS.len()],
     safety: Safety,
     reference: ReferencePlan,
     last_estimate: StateVector,
@@ -99,9 +103,15 @@ impl Supervisor {
                 }
             }
         }
+        let mut pristine_laws = spare.clone();
+        if let Some(i) = slot(control.controller()) {
+            pristine_laws[i] = Some(control.law().clone());
+        }
         Self {
+            pristine: control.clone(),
             control,
             spare_laws: spare,
+            pristine_laws,
             safety,
             reference,
             last_estimate: StateVector::zeros(),
@@ -144,7 +154,24 @@ impl Supervisor {
         match c {
             DaemonCommand::Arm => request(self, Request::Arm),
             DaemonCommand::Disarm => request(self, Request::Disarm),
-            DaemonCommand::Reset => request(self, Request::Reset),
+            DaemonCommand::Reset => {
+                let verdict = request(self, Request::Reset);
+                if verdict == Verdict::Accepted {
+                    // A NaN may have poisoned a filter: start them afresh.
+                    self.control.reset_from(&self.pristine);
+                    if let Some(p) =
+                        slot(self.control.controller()).and_then(|i| self.pristine_laws[i].as_ref())
+                    {
+                        self.control.reset_law_from(p);
+                    }
+                    for (spare, pristine) in self.spare_laws.iter_mut().zip(&self.pristine_laws) {
+                        if let (Some(s), Some(p)) = (spare.as_mut(), pristine.as_ref()) {
+                            s.clone_from(p);
+                        }
+                    }
+                }
+                verdict
+            }
             DaemonCommand::Goto { .. } | DaemonCommand::Trajectory { .. }
                 if self.safety.mode() != Mode::Balancing =>
             {
