@@ -1,13 +1,13 @@
 //! Builds the control loop from the configuration and the run's choices:
 //! the same assembly for `bbr sim` and the daemon.
 
-use super::control_loop::{ControlLoop, ControllerKind, Law};
+use super::control_loop::{ControlLoop, ControllerKind};
 use super::estimator::{Estimator, EstimatorKind, EstimatorSetup};
-use crate::design::lqr::{LqrConfig, design as design_lqr};
-use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
+use crate::design::lqr::LqrConfig;
+use bbr_core::control::{Allocation, AllocationMethod};
 use bbr_core::estimate::BallAxisModel;
 use bbr_core::filter::fir_design::thesis_torque_fir;
-use bbr_core::siso::design::{SisoSpec, design_siso};
+use bbr_core::siso::design::SisoSpec;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::torque::decoupling_matrix;
 use bbr_plant::{BallBot, LinearModel};
@@ -104,28 +104,7 @@ pub fn build_loop(
     let p = model.params();
     let dt_s = 1.0 / lqr.loop_rate_hz;
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
-    let law = match choices.controller {
-        ControllerKind::None => Law::None,
-        ControllerKind::Lqr => {
-            let k = match choices.lqr_gains {
-                Some(k) => k,
-                None => design_lqr(model, lqr)?.k_discrete,
-            };
-            let k = if choices.flip_lqr_sign { -k } else { k };
-            let law = LqrLaw::from_wheel_gain(&k, &m)
-                .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
-            Law::Lqr(if choices.lqr_feedforward {
-                law.with_feedforward(lqr_feedforward(model)?)
-            } else {
-                law
-            })
-        }
-        ControllerKind::Siso => {
-            let plants = crate::design::check::siso_plants(model)?;
-            let design = design_siso(&plants, &siso_spec_for(&plants))?;
-            Law::Siso(Box::new(SisoLaw::new(&design, dt_s)?))
-        }
-    };
+    let law = super::law::build_law(model, lqr, choices)?;
     let lin = LinearModel::upright(model)?;
     let bm = lin.b * m;
     let vib_var: f64 = profile

@@ -110,6 +110,13 @@ impl ControlLoop {
         }
     }
 
+    /// Replaces the control law in place (a controller switch at run time),
+    /// keeping the estimator, the torque filter and the allocation; returns
+    /// the law that ran until now.
+    pub fn replace_law(&mut self, law: Law) -> Law {
+        std::mem::replace(&mut self.law, law)
+    }
+
     /// Ticks run so far.
     pub fn ticks(&self) -> u64 {
         self.ticks

@@ -7,6 +7,7 @@ pub mod clock;
 pub mod control_loop;
 pub mod estimator;
 pub mod frame;
+pub mod law;
 pub mod link;
 pub mod loop_record;
 pub mod safety;
