@@ -9,6 +9,8 @@ pub mod estimator;
 pub mod frame;
 pub mod law;
 pub mod link;
+pub mod log;
 pub mod loop_record;
+pub mod replay;
 pub mod safety;
 pub mod serial_link;

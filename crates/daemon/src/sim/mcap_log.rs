@@ -86,6 +86,28 @@ pub enum LogError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The logging thread could not be started.
+    #[error("cannot start the logging thread of the MCAP log {path}: {source}")]
+    Spawn {
+        /// The log file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The logging thread panicked; the file may lack its summary.
+    #[error("the logging thread of the MCAP log {path} panicked")]
+    Panicked {
+        /// The log file.
+        path: PathBuf,
+    },
+    /// A setting of the log is out of range.
+    #[error("MCAP log {path}: {message}")]
+    Setting {
+        /// The log file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// A message could not be encoded as JSON.
     #[error("cannot encode a message of the MCAP log {path} as JSON: {source}")]
     Encode {
@@ -269,13 +291,13 @@ impl McapLogger {
 
 /// Foxglove's time: seconds and nanoseconds.
 #[derive(Debug, Clone, Copy, Serialize)]
-struct Timestamp {
-    sec: u64,
-    nsec: u32,
+pub(crate) struct Timestamp {
+    pub(crate) sec: u64,
+    pub(crate) nsec: u32,
 }
 
 impl Timestamp {
-    fn from_ns(t_ns: u64) -> Self {
+    pub(crate) fn from_ns(t_ns: u64) -> Self {
         Self {
             sec: t_ns / 1_000_000_000,
             nsec: (t_ns % 1_000_000_000) as u32,
@@ -286,7 +308,7 @@ impl Timestamp {
 /// The tilt of the body axis from the vertical at body angles ψx, ψy
 /// \[rad\]: with `world_from_body = Rz Ry Rx`, the body axis's vertical
 /// component is cos ψx cos ψy.
-fn tilt_rad(psi_x: f64, psi_y: f64) -> f64 {
+pub(crate) fn tilt_rad(psi_x: f64, psi_y: f64) -> f64 {
     (psi_x.cos() * psi_y.cos()).clamp(-1.0, 1.0).acos()
 }
 
@@ -434,7 +456,7 @@ impl SensorsMsg {
 }
 
 /// The ten state fields: (name, description with unit).
-const STATE_FIELDS: [(&str, &str); 10] = [
+pub(crate) const STATE_FIELDS: [(&str, &str); 10] = [
     ("x_s", "Ball position along the world x axis [m]"),
     ("y_s", "Ball position along the world y axis [m]"),
     (
@@ -456,13 +478,23 @@ const STATE_FIELDS: [(&str, &str); 10] = [
 /// A JSON schema of an object with the Foxglove `timestamp` and the given
 /// properties, all required.
 fn object_schema(title: &str, description: &str, properties: &[(&str, Value)]) -> Value {
+    timed_object_schema(title, description, "Simulated time of the tick", properties)
+}
+
+/// [`object_schema`] with the `timestamp`'s description given.
+pub(crate) fn timed_object_schema(
+    title: &str,
+    description: &str,
+    time_description: &str,
+    properties: &[(&str, Value)],
+) -> Value {
     let mut props = Map::new();
     props.insert(
         "timestamp".to_string(),
         json!({
             "type": "object",
             "title": "time",
-            "description": "Simulated time of the tick",
+            "description": time_description,
             "properties": {
                 "sec": {"type": "integer", "minimum": 0, "description": "Whole seconds [s]"},
                 "nsec": {
@@ -490,11 +522,11 @@ fn object_schema(title: &str, description: &str, properties: &[(&str, Value)]) -
     })
 }
 
-fn number(description: &str) -> Value {
+pub(crate) fn number(description: &str) -> Value {
     json!({"type": "number", "description": description})
 }
 
-fn state_properties() -> Vec<(&'static str, Value)> {
+pub(crate) fn state_properties() -> Vec<(&'static str, Value)> {
     STATE_FIELDS
         .iter()
         .map(|(name, description)| (*name, number(description)))

@@ -1,0 +1,327 @@
+//! Replaying a logged run: the loop rebuilt from the log's header exactly
+//! as the daemon built it ([`build_loop`] with the logged configuration,
+//! kinematics, sensor profile and choices), fed each logged tick's sensor
+//! frame and reference (no measurement offset: the daemon uses none),
+//! switching the controller in place where the log shows a switch, and its
+//! outputs compared with the logged ones bit for bit.
+//!
+//! Compared per tick: the estimate, the virtual torques, the allocated
+//! wheel torques, `saturated`, `non_finite`, and the command after the
+//! safety state machine, which is the wheel torques × the logged ramp while
+//! balancing and zero otherwise. A logged `null` (a non-finite value) reads
+//! as NaN and matches any non-finite replayed value.
+
+use super::assemble::{LoopChoices, build_loop};
+use super::control_loop::{ControlLoop, ControllerKind, TickOutput};
+use super::law::build_law;
+use super::log::{LogFile, LogHeader, ReadError, Recovery};
+use super::loop_record::LoopRecord;
+use super::safety::Mode;
+use crate::config::Config;
+use crate::design::lqr::LqrConfig;
+use crate::sim::mcap_log::STATE_FIELDS;
+use bbr_core::control::StateVector;
+use bbr_plant::BallBot;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Why a replay could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The log does not read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// The logged configuration does not load.
+    #[error("the configuration logged in {path} does not load: {message}")]
+    Config {
+        /// The log.
+        path: String,
+        /// Why.
+        message: String,
+    },
+    /// The loop cannot be built from the logged choices.
+    #[error("cannot rebuild the loop logged in {path}: {message}")]
+    Build {
+        /// The log.
+        path: String,
+        /// Why.
+        message: String,
+    },
+}
+
+/// The first difference between the log and the replay.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mismatch {
+    /// The tick.
+    pub tick: u64,
+    /// The field, e.g. `estimate.psi_x`, `wheel_2`, `saturated`.
+    pub field: String,
+    /// The logged value (shortest round-trip decimal).
+    pub logged: String,
+    /// The replayed value.
+    pub replayed: String,
+}
+
+/// A gap in the logged ticks (the log's queue dropped records, or the log
+/// does not start at tick 0): the estimator's state past it is unknown.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Gap {
+    /// The tick expected.
+    pub expected: u64,
+    /// The tick found.
+    pub found: u64,
+}
+
+/// A replay's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReplayReport {
+    /// Ticks compared.
+    pub ticks_compared: u64,
+    /// Ticks with at least one field different.
+    pub ticks_mismatched: u64,
+    /// The first difference.
+    pub first_mismatch: Option<Mismatch>,
+    /// Where the replay stopped at a gap in the ticks.
+    pub gap: Option<Gap>,
+    /// Controller switches replayed.
+    pub controller_switches: u64,
+}
+
+impl ReplayReport {
+    /// Whether every tick came out identical (and none was missing).
+    pub fn identical(&self) -> bool {
+        self.ticks_mismatched == 0 && self.gap.is_none()
+    }
+}
+
+/// Replays records one by one against a loop rebuilt from a header.
+pub struct Replayer {
+    model: BallBot,
+    lqr: LqrConfig,
+    choices: LoopChoices,
+    control: ControlLoop,
+    controller: ControllerKind,
+    next_tick: u64,
+    report: ReplayReport,
+}
+
+impl std::fmt::Debug for Replayer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Replayer")
+            .field("controller", &self.controller)
+            .field("next_tick", &self.next_tick)
+            .field("report", &self.report)
+            .finish_non_exhaustive()
+    }
+}
+
+/// `v` as its shortest round-trip decimal (`null` when not finite, as
+/// logged).
+fn show(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:?}")
+    } else {
+        format!("{v} (null in the log)")
+    }
+}
+
+/// Whether the logged `a` and the replayed `b` agree: the same bits, or
+/// both non-finite (the log holds no more than `null`).
+fn same(logged: f64, replayed: f64) -> bool {
+    logged.to_bits() == replayed.to_bits() || (logged.is_nan() && !replayed.is_finite())
+}
+
+impl Replayer {
+    /// The loop of `header`, named `origin` in errors.
+    pub fn new(header: &LogHeader, origin: &str) -> Result<Self, ReplayError> {
+        let config =
+            Config::from_toml(&header.config_toml, &header.config_origin).map_err(|e| {
+                ReplayError::Config {
+                    path: origin.to_string(),
+                    message: e.to_string(),
+                }
+            })?;
+        let params = config.robot_params().map_err(|e| ReplayError::Config {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        if config.lqr.loop_rate_hz.to_bits() != header.loop_rate_hz.to_bits() {
+            return Err(ReplayError::Config {
+                path: origin.to_string(),
+                message: format!(
+                    "the header's loop rate {} Hz is not the config's {} Hz",
+                    header.loop_rate_hz, config.lqr.loop_rate_hz
+                ),
+            });
+        }
+        let model = BallBot::new(params.model, header.kinematics);
+        let build = |e: anyhow::Error| ReplayError::Build {
+            path: origin.to_string(),
+            message: format!("{e:#}"),
+        };
+        let control = build_loop(&model, &config.lqr, &header.choices, &header.sensor_profile)
+            .map_err(build)?;
+        Ok(Self {
+            model,
+            lqr: config.lqr,
+            choices: header.choices.clone(),
+            control,
+            controller: header.choices.controller,
+            next_tick: 0,
+            report: ReplayReport {
+                ticks_compared: 0,
+                ticks_mismatched: 0,
+                first_mismatch: None,
+                gap: None,
+                controller_switches: 0,
+            },
+        })
+    }
+
+    /// Switches the controller in place, keeping the estimator (what the
+    /// daemon does on a switch request).
+    pub fn switch_controller(&mut self, controller: ControllerKind) -> anyhow::Result<()> {
+        let choices = LoopChoices {
+            controller,
+            ..self.choices.clone()
+        };
+        let law = build_law(&self.model, &self.lqr, &choices)?;
+        self.control.replace_law(law);
+        self.controller = controller;
+        Ok(())
+    }
+
+    /// Replays one logged tick and compares; returns the tick's first
+    /// mismatch, if any. After a gap in the ticks, compares nothing more.
+    pub fn tick(&mut self, rec: &LoopRecord) -> anyhow::Result<Option<Mismatch>> {
+        if self.report.gap.is_some() {
+            return Ok(None);
+        }
+        if rec.tick != self.next_tick {
+            self.report.gap = Some(Gap {
+                expected: self.next_tick,
+                found: rec.tick,
+            });
+            return Ok(None);
+        }
+        self.next_tick += 1;
+        if rec.controller != self.controller {
+            self.switch_controller(rec.controller)?;
+            self.report.controller_switches += 1;
+        }
+        let out = self
+            .control
+            .tick(&rec.frame, &rec.reference, &StateVector::zeros());
+        self.report.ticks_compared += 1;
+        let m = compare(rec, &out);
+        if let Some(m) = &m {
+            self.report.ticks_mismatched += 1;
+            if self.report.first_mismatch.is_none() {
+                self.report.first_mismatch = Some(m.clone());
+            }
+        }
+        Ok(m)
+    }
+
+    /// The outcome so far.
+    pub fn report(&self) -> &ReplayReport {
+        &self.report
+    }
+}
+
+/// The first field where the replayed `out` differs from the logged `rec`.
+fn compare(rec: &LoopRecord, out: &TickOutput) -> Option<Mismatch> {
+    let mismatch = |field: String, logged: String, replayed: String| {
+        Some(Mismatch {
+            tick: rec.tick,
+            field,
+            logged,
+            replayed,
+        })
+    };
+    let logged = &rec.output;
+    for (i, (name, _)) in STATE_FIELDS.iter().enumerate() {
+        let (a, b) = (logged.estimate[i], out.estimate[i]);
+        if !same(a, b) {
+            return mismatch(format!("estimate.{name}"), show(a), show(b));
+        }
+    }
+    type Named<'a> = (&'a str, [&'a str; 3], &'a Vector3<f64>, &'a Vector3<f64>);
+    let vectors: [Named<'_>; 2] = [
+        (
+            "tau_virtual",
+            ["x", "y", "z"],
+            &logged.tau_virtual_nm,
+            &out.tau_virtual_nm,
+        ),
+        ("wheel", ["1", "2", "3"], &logged.wheel_nm, &out.wheel_nm),
+    ];
+    for (name, axes, a, b) in vectors {
+        for i in 0..3 {
+            if !same(a[i], b[i]) {
+                return mismatch(format!("{name}_{}", axes[i]), show(a[i]), show(b[i]));
+            }
+        }
+    }
+    for (name, a, b) in [
+        ("saturated", logged.saturated, out.saturated),
+        ("non_finite", logged.non_finite, out.non_finite),
+    ] {
+        if a != b {
+            return mismatch(name.to_string(), a.to_string(), b.to_string());
+        }
+    }
+    let command = if rec.mode == Mode::Balancing {
+        out.wheel_nm * rec.ramp
+    } else {
+        Vector3::zeros()
+    };
+    for i in 0..3 {
+        if !same(rec.command_nm[i], command[i]) {
+            return mismatch(
+                format!("command_{}", i + 1),
+                show(rec.command_nm[i]),
+                show(command[i]),
+            );
+        }
+    }
+    None
+}
+
+/// A replayed file: the header, how much was read, and the outcome.
+#[derive(Debug, Clone)]
+pub struct FileReplay {
+    /// The log's header.
+    pub header: LogHeader,
+    /// How much of the file was read (a cut file is replayed as far as it
+    /// reads).
+    pub recovery: Recovery,
+    /// The outcome.
+    pub report: ReplayReport,
+}
+
+/// Replays the log at `path`.
+pub fn replay_file(path: &std::path::Path) -> Result<FileReplay, ReplayError> {
+    let log = LogFile::open(path)?;
+    let origin = path.display().to_string();
+    let mut replayer = Replayer::new(log.header(), &origin)?;
+    let mut failure: Option<anyhow::Error> = None;
+    let recovery = log.for_each_record(|rec| {
+        if failure.is_none() {
+            if let Err(e) = replayer.tick(rec) {
+                failure = Some(e);
+            }
+        }
+    })?;
+    if let Some(e) = failure {
+        return Err(ReplayError::Build {
+            path: origin,
+            message: format!("{e:#}"),
+        });
+    }
+    Ok(FileReplay {
+        header: log.header().clone(),
+        recovery,
+        report: replayer.report().clone(),
+    })
+}
