@@ -417,3 +417,48 @@ fn sigkill_loses_at_most_the_last_second() {
     assert!(r.report.identical(), "{:?}", r.report);
     assert_eq!(r.report.ticks_compared, recovery.records);
 }
+
+/// At the loop's pace (a record every 5 ms, 3 s), with `fdatasync` after
+/// each flush: the chunks each hold less than a second, and the flush's
+/// cost is measured (printed with --nocapture).
+#[test]
+fn chunks_end_within_a_second_and_flushes_are_timed() {
+    let mut sim = SimLoop::new(LoopChoices::default(), 5);
+    let path = out_dir("log_thread").join("paced.mcap");
+    let (thread, mut queue) =
+        LogThread::start_with(&path, &sim.header, 1000, DEFAULT_FLUSH_INTERVAL, true).unwrap();
+    let start = Instant::now();
+    let mut slowest_push = Duration::ZERO;
+    for k in 0u64..600 {
+        let deadline = start + Duration::from_millis(5 * k);
+        if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        let rec = sim.step();
+        let t = Instant::now();
+        assert!(queue.push(&rec));
+        slowest_push = slowest_push.max(t.elapsed());
+    }
+    let stats = thread.finish().unwrap();
+    let w = &stats.writer;
+    eprintln!(
+        "{} records in {:.2} s; {} flushes: mean {:.0} us, max {:.0} us; fdatasync mean {:.0} us, max {:.0} us; slowest push {:.1} us",
+        w.records,
+        start.elapsed().as_secs_f64(),
+        w.flushes,
+        w.flush_total_ns as f64 / w.flushes.max(1) as f64 * 1e-3,
+        w.flush_max_ns as f64 * 1e-3,
+        w.sync_total_ns as f64 / w.flushes.max(1) as f64 * 1e-3,
+        w.sync_max_ns as f64 * 1e-3,
+        slowest_push.as_secs_f64() * 1e6
+    );
+    assert!(w.flushes >= 3, "{w:?}");
+    assert!(w.sync_max_ns > 0 && w.flush_max_ns > 0);
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(summary.chunk_indexes.len() >= 3);
+    for c in &summary.chunk_indexes {
+        let span = c.message_end_time - c.message_start_time;
+        assert!(span < 1_000_000_000, "a chunk spans {span} ns");
+    }
+}

@@ -965,3 +965,70 @@ fn fault_of(f: &Fields<'_>, v: &Value) -> Result<FaultReason, DecodeError> {
         other => return Err(g.err(format!("unknown fault kind {other:?}"))),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// serde_json with `float_roundtrip`: every f64 comes back bit for bit
+    /// through the text, as the log writes and reads it.
+    #[test]
+    fn floats_round_trip_exactly_through_json() {
+        let mut values = vec![
+            0.1 + 0.2,
+            1e-310,
+            5e-324,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            -0.0,
+            0.0,
+            1.0 / 3.0,
+            2.0f64.powi(60) + 2.0f64.powi(8),
+            9_007_199_254_740_993.0,
+        ];
+        // And 200 000 pseudo-random bit patterns (xorshift), finite ones.
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        while values.len() < 200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if v.is_finite() {
+                values.push(v);
+            }
+        }
+        let text = serde_json::to_string(&values).unwrap();
+        let back: Value = serde_json::from_str(&text).unwrap();
+        let back = back.as_array().unwrap();
+        for (v, b) in values.iter().zip(back) {
+            let f = Fields {
+                topic: "/test",
+                tick: 0,
+                obj: &Map::new(),
+            };
+            let b = f.f64_of("v", b).unwrap();
+            assert_eq!(v.to_bits(), b.to_bits(), "{v:e}");
+        }
+    }
+
+    #[test]
+    fn non_finite_is_null_and_null_is_nan() {
+        let text = serde_json::to_string(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY]).unwrap();
+        assert_eq!(text, "[null,null,null]");
+        let f = Fields {
+            topic: "/test",
+            tick: 0,
+            obj: &Map::new(),
+        };
+        assert!(f.f64_of("v", &Value::Null).unwrap().is_nan());
+        assert!(f.f64_of("v", &Value::Bool(true)).is_err());
+    }
+
+    #[test]
+    fn the_queue_and_the_writer_can_move_to_other_threads() {
+        fn assert_send<T: Send>() {}
+        assert_send::<crate::runtime::log::LogQueue>();
+        assert_send::<crate::runtime::log::LogWriter>();
+    }
+}

@@ -6,7 +6,12 @@
 use super::LogError;
 use super::header::LogHeader;
 use super::writer::{LogWriter, WriterStats};
-use crate::runtime::loop_record::LoopRecord;
+use crate::runtime::control_loop::{ControllerKind, TickOutput};
+use crate::runtime::frame::SensorFrame;
+use crate::runtime::loop_record::{LinkStatus, LoopRecord, TickTiming};
+use crate::runtime::safety::Mode;
+use bbr_core::control::{Reference, StateVector};
+use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
@@ -118,11 +123,13 @@ impl LogThread {
         queue_len: usize,
         flush_interval: Duration,
     ) -> Result<(LogThread, LogQueue), LogError> {
-        Self::start_with(path, &header, queue_len, flush_interval, false)
+        Self::start_with(path, &header, queue_len, flush_interval, true)
     }
 
-    /// [`LogThread::start`], with `sync`: each flush also waits for the
-    /// disk (`fdatasync`; for surviving a power cut, not a kill).
+    /// [`LogThread::start`], with or without `sync`: whether each flush also
+    /// waits for the disk (`fdatasync`, 0.5 to 5 ms per flush measured on
+    /// this machine's disk; on the logging thread, not the loop). Without,
+    /// the data reaches the OS, which survives a kill but not a power cut.
     pub fn start_with(
         path: &Path,
         header: &LogHeader,
@@ -143,7 +150,8 @@ impl LogThread {
             return Err(setting("the queue must hold at least one record".into()));
         }
         let writer = LogWriter::create(path, header, sync)?;
-        let (producer, consumer) = rtrb::RingBuffer::new(queue_len);
+        let (mut producer, mut consumer) = rtrb::RingBuffer::new(queue_len);
+        prefault(&mut producer, &mut consumer);
         let shared = Arc::new(Shared::default());
         let thread_shared = Arc::clone(&shared);
         let handle = std::thread::Builder::new()
@@ -232,6 +240,34 @@ impl Drop for LogThread {
             eprintln!("bbr: {e}");
         }
     }
+}
+
+/// Writes every slot of the queue once (and empties it), so that the
+/// loop's pushes do not take the page faults of fresh memory.
+fn prefault(producer: &mut rtrb::Producer<LoopRecord>, consumer: &mut rtrb::Consumer<LoopRecord>) {
+    let blank = LoopRecord {
+        tick: 0,
+        t_ns: 0,
+        frame: SensorFrame::default(),
+        reference: Reference::default(),
+        controller: ControllerKind::default(),
+        output: TickOutput {
+            estimate: StateVector::zeros(),
+            tau_virtual_nm: Vector3::zeros(),
+            wheel_nm: Vector3::zeros(),
+            saturated: false,
+            non_finite: false,
+        },
+        command_nm: Vector3::zeros(),
+        ramp: 0.0,
+        mode: Mode::Idle,
+        fault: None,
+        link: LinkStatus::default(),
+        timing: TickTiming::default(),
+        log_dropped: 0,
+    };
+    while producer.push(blank).is_ok() {}
+    while consumer.pop().is_ok() {}
 }
 
 /// The thread's body.
