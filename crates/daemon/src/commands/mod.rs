@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod design;
 pub mod gains;
 pub mod model;
+pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod virtual_robot;
@@ -40,6 +41,8 @@ pub enum Command {
     Run(Box<run::RunArgs>),
     /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
+    /// Runs the estimator and controller again on a daemon log's sensor data; exit 0 if identical.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs a parsed command line.
@@ -52,5 +55,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(args) => sim::run(&args),
         Command::Run(args) => run::run(&args),
         Command::VirtualRobot(args) => virtual_robot::run(&args),
+        Command::Replay(args) => replay::run(&args),
     }
 }

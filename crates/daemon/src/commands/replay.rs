@@ -1,0 +1,144 @@
+//! `bbr replay FILE.mcap`: runs the estimator and the controller again on a
+//! daemon log's sensor data and says whether the commands come out
+//! identical (they must, for the same build and config).
+//!
+//! Exit status: 0 identical, 1 not (a field differs, or ticks are missing),
+//! 2 the file cannot be replayed (unreadable, not a daemon log, a header
+//! key or a message field missing: the error names the file and what is
+//! missing). A file cut short (a killed daemon) is replayed as far as its
+//! complete chunks go, and the output says so.
+
+use crate::runtime::replay::{FileReplay, replay_file};
+use anyhow::{Context, Result};
+use clap::Args;
+use serde::Serialize;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `bbr replay` arguments.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The daemon's MCAP log.
+    pub file: PathBuf,
+    /// Write the outcome as JSON to this file, or - for standard output.
+    #[arg(long)]
+    pub summary_json: Option<String>,
+}
+
+/// The JSON summary.
+#[derive(Debug, Serialize)]
+struct Summary<'a> {
+    file: String,
+    identical: bool,
+    complete_file: bool,
+    chunks: u64,
+    records: u64,
+    first_t_ns: Option<u64>,
+    last_t_ns: Option<u64>,
+    stopped_by: Option<&'a str>,
+    bbr_version: &'a str,
+    started_utc: &'a str,
+    #[serde(flatten)]
+    report: &'a crate::runtime::replay::ReplayReport,
+}
+
+fn print(args: &ReplayArgs, r: &FileReplay) {
+    let file = args.file.display();
+    let rec = &r.recovery;
+    let rep = &r.report;
+    println!(
+        "bbr replay: {file}: logged by bbr {} ({}), {} with the {} estimator",
+        r.header.bbr_version,
+        r.header.started_utc,
+        r.header.choices.controller.name(),
+        r.header.choices.estimator.name()
+    );
+    if rec.complete {
+        println!("  file:      complete, {} chunks", rec.chunks);
+    } else {
+        println!(
+            "  file:      cut short (no footer): recovered {} complete chunks, {} messages, {} ticks{}",
+            rec.chunks,
+            rec.messages,
+            rec.records,
+            rec.stopped_by
+                .as_deref()
+                .map(|s| format!("; reading stopped at: {s}"))
+                .unwrap_or_default()
+        );
+    }
+    if let (Some(a), Some(b)) = (rec.first_t_ns, rec.last_t_ns) {
+        println!(
+            "  time:      {:.3} s to {:.3} s on the loop's clock",
+            a as f64 * 1e-9,
+            b as f64 * 1e-9
+        );
+    }
+    println!(
+        "  compared:  {} ticks, {} controller switches",
+        rep.ticks_compared, rep.controller_switches
+    );
+    if let Some(g) = &rep.gap {
+        println!(
+            "  gap:       tick {} expected, tick {} found (records missing: dropped by the log's queue?); not compared past it",
+            g.expected, g.found
+        );
+    }
+    match &rep.first_mismatch {
+        None if rep.gap.is_none() => println!("  result:    identical"),
+        None => println!("  result:    identical up to the gap"),
+        Some(m) => {
+            println!(
+                "  result:    DIFFERENT in {} ticks; first at tick {}: {} logged {} replayed {}",
+                rep.ticks_mismatched, m.tick, m.field, m.logged, m.replayed
+            );
+        }
+    }
+}
+
+fn write_json(args: &ReplayArgs, r: &FileReplay) -> Result<()> {
+    let Some(dest) = &args.summary_json else {
+        return Ok(());
+    };
+    let s = Summary {
+        file: args.file.display().to_string(),
+        identical: r.report.identical(),
+        complete_file: r.recovery.complete,
+        chunks: r.recovery.chunks,
+        records: r.recovery.records,
+        first_t_ns: r.recovery.first_t_ns,
+        last_t_ns: r.recovery.last_t_ns,
+        stopped_by: r.recovery.stopped_by.as_deref(),
+        bbr_version: &r.header.bbr_version,
+        started_utc: &r.header.started_utc,
+        report: &r.report,
+    };
+    let text = serde_json::to_string_pretty(&s)? + "\n";
+    if dest == "-" {
+        std::io::stdout().write_all(text.as_bytes())?;
+    } else {
+        std::fs::write(dest, text).with_context(|| format!("cannot write {dest}"))?;
+    }
+    Ok(())
+}
+
+/// Runs `bbr replay`.
+pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
+    let r = match replay_file(&args.file) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("bbr replay: error: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    if args.summary_json.as_deref() != Some("-") {
+        print(args, &r);
+    }
+    write_json(args, &r)?;
+    Ok(if r.report.identical() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
