@@ -462,3 +462,97 @@ fn chunks_end_within_a_second_and_flushes_are_timed() {
         assert!(span < 1_000_000_000, "a chunk spans {span} ns");
     }
 }
+
+/// The child of [`sigint_leaves_a_complete_file`]: like [`sigkill_child`],
+/// but it stops on SIGINT as the daemon does (a flag the loop polls) and
+/// finishes the log.
+#[test]
+fn sigint_child() {
+    let Ok(path) = std::env::var("BBR_LOG_INT_CHILD") else {
+        return;
+    };
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, std::sync::Arc::clone(&stop)).unwrap();
+    let mut sim = SimLoop::new(LoopChoices::default(), 13);
+    let (thread, mut queue) = LogThread::start(
+        Path::new(&path),
+        sim.header.clone(),
+        1000,
+        DEFAULT_FLUSH_INTERVAL,
+    )
+    .unwrap();
+    let start = Instant::now();
+    let mut out = std::io::stdout().lock();
+    for k in 0u64.. {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            break;
+        }
+        let deadline = start + Duration::from_millis(5 * k);
+        if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        let rec = sim.step();
+        queue.push(&rec);
+        writeln!(out, "pushed {} {}", rec.tick, rec.t_ns).unwrap();
+        out.flush().unwrap();
+        assert!(k < 20 * 200, "no SIGINT came");
+    }
+    let stats = thread.finish().unwrap();
+    writeln!(out, "finished {} {}", stats.writer.records, stats.dropped).unwrap();
+}
+
+#[test]
+fn sigint_leaves_a_complete_file() {
+    let path = out_dir("log_thread").join("interrupted.mcap");
+    let _ = std::fs::remove_file(&path);
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "sigint_child",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env("BBR_LOG_INT_CHILD", &path)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let last_push: u64 = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("pushed "))
+        .last()
+        .and_then(|l| l.split(' ').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    let finished = text
+        .lines()
+        .find_map(|l| l.strip_prefix("finished "))
+        .unwrap();
+    assert_eq!(finished, format!("{} 0", last_push + 1));
+    let (back, recovery) = read_all(&path);
+    assert!(recovery.complete, "{recovery:?}");
+    assert_eq!(recovery.stopped_by, None);
+    assert_eq!(
+        back.len() as u64,
+        last_push + 1,
+        "every pushed record is in the file"
+    );
+    // mcap's own reader takes it whole too, with its summary.
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let stats = summary.stats.unwrap();
+    assert_eq!(
+        stats.message_count,
+        mcap::MessageStream::new(&bytes).unwrap().count() as u64
+    );
+}
