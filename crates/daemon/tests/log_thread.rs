@@ -529,7 +529,7 @@ fn sigint_leaves_a_complete_file() {
     let last_push: u64 = text
         .lines()
         .filter_map(|l| l.strip_prefix("pushed "))
-        .last()
+        .next_back()
         .and_then(|l| l.split(' ').next())
         .unwrap()
         .parse()

@@ -227,4 +227,34 @@ fn a_cut_file_replays_what_it_recovers() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{text}");
     assert!(text.contains("cut short"), "{text}");
+
+    // --recovered: a complete copy of what the cut file holds.
+    let fixed = out_dir("replay").join("cut-recovered.mcap");
+    let out = bbr(&[
+        "replay",
+        cut.to_str().unwrap(),
+        "--recovered",
+        fixed.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let copy = replay_file(&fixed).unwrap();
+    assert!(copy.recovery.complete);
+    assert_eq!(copy.recovery.records, r.recovery.records);
+    assert!(copy.report.identical());
+    let bytes = std::fs::read(&fixed).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.channels.len(), 8);
+    // The copy's messages are the cut file's, byte for byte.
+    let messages = |b: &[u8]| -> Vec<(String, u64, Vec<u8>)> {
+        mcap::MessageStream::new_with_options(b, mcap::read::Options::IgnoreEndMagic.into())
+            .unwrap()
+            .map_while(|m| m.ok())
+            .map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned()))
+            .collect()
+    };
+    let cut_bytes = std::fs::read(&cut).unwrap();
+    let from_cut = messages(&cut_bytes);
+    let from_copy = messages(&bytes);
+    assert_eq!(from_copy.len() as u64, copy.recovery.messages);
+    assert_eq!(from_copy[..], from_cut[..from_copy.len()]);
 }

@@ -6,8 +6,10 @@
 //! 2 the file cannot be replayed (unreadable, not a daemon log, a header
 //! key or a message field missing: the error names the file and what is
 //! missing). A file cut short (a killed daemon) is replayed as far as its
-//! complete chunks go, and the output says so.
+//! complete chunks go, and the output says so; `--recovered OUT.mcap`
+//! also writes those chunks' ticks to a complete file.
 
+use crate::runtime::log::{LogFile, RecoverError, write_recovered};
 use crate::runtime::replay::{FileReplay, replay_file};
 use anyhow::{Context, Result};
 use clap::Args;
@@ -24,6 +26,11 @@ pub struct ReplayArgs {
     /// Write the outcome as JSON to this file, or - for standard output.
     #[arg(long)]
     pub summary_json: Option<String>,
+    /// Also write what the file holds to a new, complete MCAP file (for a
+    /// log cut short by a kill: every complete chunk's ticks, with a
+    /// summary and footer).
+    #[arg(long, value_name = "OUT.mcap")]
+    pub recovered: Option<PathBuf>,
 }
 
 /// The JSON summary.
@@ -125,6 +132,29 @@ fn write_json(args: &ReplayArgs, r: &FileReplay) -> Result<()> {
 
 /// Runs `bbr replay`.
 pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
+    if let Some(out) = &args.recovered {
+        let log = match LogFile::open(&args.file) {
+            Ok(l) => l,
+            Err(e) => {
+                eprintln!("bbr replay: error: {e}");
+                return Ok(ExitCode::from(2));
+            }
+        };
+        match write_recovered(&log, out) {
+            Ok(r) => eprintln!(
+                "bbr replay: wrote {} ticks ({} complete chunks of {}) to {}",
+                r.records,
+                r.chunks,
+                args.file.display(),
+                out.display()
+            ),
+            Err(RecoverError::Read(e)) => {
+                eprintln!("bbr replay: error: {e}");
+                return Ok(ExitCode::from(2));
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
     let r = match replay_file(&args.file) {
         Ok(r) => r,
         Err(e) => {

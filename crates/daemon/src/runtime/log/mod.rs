@@ -22,6 +22,6 @@ pub mod writer;
 
 pub use crate::sim::mcap_log::LogError;
 pub use header::LogHeader;
-pub use read::{LogFile, ReadError, Recovery};
+pub use read::{LogFile, ReadError, RecoverError, Recovery, write_recovered};
 pub use thread::{LogQueue, LogThread, LogThreadStats};
 pub use writer::{LogWriter, WriterStats};

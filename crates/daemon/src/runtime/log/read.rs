@@ -314,3 +314,38 @@ impl LogFile {
         Ok(rec)
     }
 }
+
+/// What [`write_recovered`] can fail on.
+#[derive(Debug, thiserror::Error)]
+pub enum RecoverError {
+    /// The input does not read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// The output cannot be written.
+    #[error(transparent)]
+    Write(#[from] super::LogError),
+}
+
+/// Writes what `log` holds (every record of its complete chunks, see
+/// [`LogFile::for_each_record`]) to a new, complete log at `out`: the same
+/// header, the same messages (the encoding is deterministic), a summary
+/// and a footer, so that indexed readers open it. The end metadata's
+/// `dropped` is the last record's `log_dropped`.
+pub fn write_recovered(log: &LogFile, out: &Path) -> Result<Recovery, RecoverError> {
+    let mut writer = super::LogWriter::create(out, log.header(), false)?;
+    let mut error = None;
+    let mut dropped = 0;
+    let recovery = log.for_each_record(|r| {
+        dropped = r.log_dropped;
+        if error.is_none() {
+            if let Err(e) = writer.write(r) {
+                error = Some(e);
+            }
+        }
+    })?;
+    if let Some(e) = error {
+        return Err(e.into());
+    }
+    writer.finish(dropped)?;
+    Ok(recovery)
+}
