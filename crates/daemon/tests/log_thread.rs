@@ -556,3 +556,25 @@ fn sigint_leaves_a_complete_file() {
         mcap::MessageStream::new(&bytes).unwrap().count() as u64
     );
 }
+
+/// A log thread dropped without `finish` (an early return, a panic
+/// unwinding) still drains its queue and completes the file.
+#[test]
+fn dropping_the_thread_unfinished_still_completes_the_file() {
+    let mut sim = SimLoop::new(LoopChoices::default(), 17);
+    let recs = sim.run(300);
+    let path = out_dir("log_thread").join("dropped.mcap");
+    {
+        let (thread, mut queue) =
+            LogThread::start(&path, sim.header.clone(), 512, DEFAULT_FLUSH_INTERVAL).unwrap();
+        thread.pause(true);
+        for r in &recs {
+            assert!(queue.push(r));
+        }
+        // Dropped while paused, the queue full of unwritten records.
+        drop(thread);
+    }
+    let (back, recovery) = read_all(&path);
+    assert!(recovery.complete);
+    assert_eq!(back, recs);
+}
