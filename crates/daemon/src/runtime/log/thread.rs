@@ -284,10 +284,16 @@ fn run(
     let mut not_written = 0u64;
     let mut last_flush = Instant::now();
     let mut unflushed = false;
+    // Once stopping: the records still to take (those queued when the stop
+    // was seen; a loop that keeps pushing does not hold the thread).
+    let mut to_drain: Option<usize> = None;
     loop {
         // Read before draining: whatever the loop pushed before asking to
         // stop is in the queue now.
         let stopping = shared.stop.load(Ordering::Acquire);
+        if stopping && to_drain.is_none() {
+            to_drain = Some(consumer.slots());
+        }
         if !stopping {
             match shared.pause.load(Ordering::Acquire) {
                 PAUSE_REQUESTED => {
@@ -301,7 +307,11 @@ fn run(
                 _ => {}
             }
         }
-        while let Ok(rec) = consumer.pop() {
+        while to_drain != Some(0) {
+            let Ok(rec) = consumer.pop() else { break };
+            if let Some(n) = &mut to_drain {
+                *n -= 1;
+            }
             if error.is_none() {
                 match writer.write(&rec) {
                     Ok(()) => {
@@ -333,7 +343,7 @@ fn run(
             }
             last_flush = Instant::now();
         }
-        if stopping && consumer.is_empty() {
+        if stopping && (to_drain == Some(0) || consumer.is_empty()) {
             break;
         }
         if consumer.is_empty() {
