@@ -96,6 +96,7 @@ impl ReplayReport {
 
 /// Replays records one by one against a loop rebuilt from a header.
 pub struct Replayer {
+    origin: String,
     model: BallBot,
     lqr: LqrConfig,
     choices: LoopChoices,
@@ -162,6 +163,7 @@ impl Replayer {
         let control = build_loop(&model, &config.lqr, &header.choices, &header.sensor_profile)
             .map_err(build)?;
         Ok(Self {
+            origin: origin.to_string(),
             model,
             lqr: config.lqr,
             choices: header.choices.clone(),
@@ -180,12 +182,15 @@ impl Replayer {
 
     /// Switches the controller in place, keeping the estimator (what the
     /// daemon does on a switch request).
-    pub fn switch_controller(&mut self, controller: ControllerKind) -> anyhow::Result<()> {
+    pub fn switch_controller(&mut self, controller: ControllerKind) -> Result<(), ReplayError> {
         let choices = LoopChoices {
             controller,
             ..self.choices.clone()
         };
-        let law = build_law(&self.model, &self.lqr, &choices)?;
+        let law = build_law(&self.model, &self.lqr, &choices).map_err(|e| ReplayError::Build {
+            path: self.origin.clone(),
+            message: format!("the {} controller: {e:#}", controller.name()),
+        })?;
         self.control.replace_law(law);
         self.controller = controller;
         Ok(())
@@ -193,7 +198,7 @@ impl Replayer {
 
     /// Replays one logged tick and compares; returns the tick's first
     /// mismatch, if any. After a gap in the ticks, compares nothing more.
-    pub fn tick(&mut self, rec: &LoopRecord) -> anyhow::Result<Option<Mismatch>> {
+    pub fn tick(&mut self, rec: &LoopRecord) -> Result<Option<Mismatch>, ReplayError> {
         if self.report.gap.is_some() {
             return Ok(None);
         }
@@ -305,7 +310,7 @@ pub fn replay_file(path: &std::path::Path) -> Result<FileReplay, ReplayError> {
     let log = LogFile::open(path)?;
     let origin = path.display().to_string();
     let mut replayer = Replayer::new(log.header(), &origin)?;
-    let mut failure: Option<anyhow::Error> = None;
+    let mut failure: Option<ReplayError> = None;
     let recovery = log.for_each_record(|rec| {
         if failure.is_none() {
             if let Err(e) = replayer.tick(rec) {
@@ -314,10 +319,7 @@ pub fn replay_file(path: &std::path::Path) -> Result<FileReplay, ReplayError> {
         }
     })?;
     if let Some(e) = failure {
-        return Err(ReplayError::Build {
-            path: origin,
-            message: format!("{e:#}"),
-        });
+        return Err(e);
     }
     Ok(FileReplay {
         header: log.header().clone(),
