@@ -5,6 +5,7 @@ pub mod config_check;
 pub mod design;
 pub mod gains;
 pub mod model;
+pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod virtual_robot;
@@ -44,6 +45,8 @@ pub enum Command {
     Config(config_check::ConfigCommand),
     /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
+    /// Runs the estimator and controller again on a daemon log's sensor data; exit 0 if identical.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs a parsed command line.
@@ -57,5 +60,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Run(args) => run::run(&args),
         Command::VirtualRobot(args) => virtual_robot::run(&args),
         Command::Config(cmd) => config_check::run(&cmd),
+        Command::Replay(args) => replay::run(&args),
     }
 }

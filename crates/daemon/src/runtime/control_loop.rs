@@ -139,6 +139,13 @@ impl ControlLoop {
         }
     }
 
+    /// Replaces the control law in place (a controller switch at run time),
+    /// keeping the estimator, the torque filter and the allocation; returns
+    /// the law that ran until now.
+    pub fn replace_law(&mut self, law: Law) -> Law {
+        std::mem::replace(&mut self.law, law)
+    }
+
     /// Ticks run so far.
     pub fn ticks(&self) -> u64 {
         self.ticks
@@ -181,13 +188,6 @@ impl ControlLoop {
         if self.law.kind() == pristine.kind() {
             self.law.clone_from(pristine);
         }
-    }
-
-    /// Puts `law` in place of the control law in use and returns the old
-    /// one; the estimator and the filters keep their state (the daemon's
-    /// switch of controller, and its replay).
-    pub fn replace_law(&mut self, law: Law) -> Law {
-        std::mem::replace(&mut self.law, law)
     }
 
     /// One tick. `measurement_offset` is added to the estimate before the

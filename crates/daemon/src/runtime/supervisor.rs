@@ -201,7 +201,12 @@ impl Supervisor {
                     return Verdict::Refused("this controller is not available in the daemon");
                 };
                 match self.spare_laws[i].take() {
-                    Some(law) => {
+                    Some(mut law) => {
+                        // A law comes in as built, not with the state it
+                        // had when it was last switched out.
+                        if let Some(p) = &self.pristine_laws[i] {
+                            law.clone_from(p);
+                        }
                         let old = self.control.replace_law(law);
                         if let Some(j) = slot(old.kind()) {
                             self.spare_laws[j] = Some(old);
