@@ -30,9 +30,12 @@ fn wait(child: &mut std::process::Child, limit: Duration) -> std::process::ExitS
 #[test]
 fn sigint_and_sigterm_stop_the_daemon_with_status_0() {
     for signal in [libc::SIGINT, libc::SIGTERM] {
+        let log = tmp(&format!("sig{signal}.mcap"));
         let mut child = Command::new(BBR)
             .args(["run", "--virtual", "--summary-json", "-", "--ipc-instance"])
             .arg(instance(&format!("sig{signal}")))
+            .arg("--log")
+            .arg(&log)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
@@ -48,5 +51,66 @@ fn sigint_and_sigterm_stop_the_daemon_with_status_0() {
         assert_eq!(summary["final_mode"], "balancing", "{summary}");
         let ticks = summary["ticks"].as_u64().unwrap();
         assert!((200..=400).contains(&ticks), "{ticks} ticks in ~1.5 s");
+        // The log is complete, holds every tick, and replays identically.
+        assert_eq!(summary["log"]["records"].as_u64(), Some(ticks), "{summary}");
+        let replay = replay(&log);
+        assert_eq!(replay["complete_file"], true, "{replay}");
+        assert_eq!(replay["records"].as_u64(), Some(ticks), "{replay}");
+        assert_eq!(replay["identical"], true, "{replay}");
+        std::fs::remove_file(&log).ok();
     }
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("bbr-{}-{name}", std::process::id()))
+}
+
+/// `bbr replay FILE --summary-json -`, which must exit 0 (identical).
+fn replay(log: &std::path::Path) -> Value {
+    let out = Command::new(BBR)
+        .arg("replay")
+        .arg(log)
+        .args(["--summary-json", "-"])
+        .output()
+        .expect("bbr replay");
+    assert!(
+        out.status.success(),
+        "bbr replay {}: {}\n{}",
+        log.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("replay JSON")
+}
+
+#[test]
+fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
+    let log = tmp("kill.mcap");
+    let mut child = Command::new(BBR)
+        .args(["run", "--virtual", "--no-telemetry", "--log"])
+        .arg(&log)
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start bbr run");
+    // Kill it mid-second, at the worst moment for the 1 s flushes.
+    std::thread::sleep(Duration::from_millis(3900));
+    // SAFETY: kill sends a signal to a child we own.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGKILL) }, 0);
+    let status = wait(&mut child, Duration::from_secs(5));
+    assert!(!status.success());
+    let replay = replay(&log);
+    assert_eq!(replay["complete_file"], false, "{replay}");
+    assert_eq!(replay["identical"], true, "{replay}");
+    let last_s = replay["last_t_ns"].as_u64().unwrap() as f64 * 1e-9;
+    // The loop started after the daemon's set-up (~0.1-0.5 s): at least
+    // 3.9 - 0.5 - 1 s of it must be there.
+    assert!(last_s > 2.4, "recovered up to {last_s:.2} s of a 3.9 s run");
+    let ticks = replay["records"].as_u64().unwrap();
+    assert_eq!(
+        ticks as f64,
+        (last_s * 200.0).round(),
+        "no tick missing: {replay}"
+    );
+    std::fs::remove_file(&log).ok();
 }

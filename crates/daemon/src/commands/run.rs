@@ -14,12 +14,14 @@
 //! until `bbr cmd reset`.
 
 use super::model::ModelArgs;
+use crate::config::{EMBEDDED_CONFIG, EMBEDDED_NAME};
 use crate::daemon_config::RealtimeSection;
 use crate::design::gains_file::{load_gains, params_hash};
 use crate::runtime::assemble::{LoopChoices, build_law, build_loop};
 use crate::runtime::control_loop::{ControllerKind, Law};
-use crate::runtime::daemon_loop::LoopEnd;
+use crate::runtime::daemon_loop::{LoopEnd, RecordSink};
 use crate::runtime::estimator::EstimatorKind;
+use crate::runtime::log::{LogHeader, LogThread};
 use crate::runtime::loop_record::LoopRecord;
 use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread};
 use crate::runtime::reference_plan::ReferencePlan;
@@ -243,6 +245,21 @@ pub struct SerialSummary {
     pub motor_link: CountersSummary,
 }
 
+/// The MCAP log of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LogSummary {
+    /// The file.
+    pub path: PathBuf,
+    /// Records written.
+    pub records: u64,
+    /// Records the queue dropped (it was full).
+    pub dropped: u64,
+    /// Chunk flushes.
+    pub flushes: u64,
+    /// The longest flush (on the log thread) \[ms\].
+    pub flush_max_ms: f64,
+}
+
 /// A fault seen during the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FaultEvent {
@@ -290,6 +307,8 @@ pub struct RunSummary {
     pub realtime_warnings: Vec<String>,
     /// Log records dropped because the queue was full.
     pub log_dropped: u64,
+    /// The MCAP log, if one was written.
+    pub log: Option<LogSummary>,
     /// The serial links' counters (on the robot).
     pub serial: Option<SerialSummary>,
 }
@@ -691,6 +710,16 @@ fn print_summary(s: &RunSummary) {
             fault.tick, fault.t_s, fault.reason
         );
     }
+    if let Some(log) = &s.log {
+        println!(
+            "  log:            {} ({} records, {} dropped, {} flushes, longest {:.1} ms)",
+            log.path.display(),
+            log.records,
+            log.dropped,
+            log.flushes,
+            log.flush_max_ms
+        );
+    }
     if let Some(serial) = &s.serial {
         let link = |name: &str, c: &CountersSummary| {
             println!(
@@ -756,6 +785,7 @@ fn summarize<L>(
         cpu: r.rt.cpu,
         realtime_warnings: r.rt.warnings.clone(),
         log_dropped: r.log.as_ref().map_or(0, |l| l.dropped()),
+        log: None,
         serial,
     }
 }
@@ -802,7 +832,38 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         (true, VirtualNoise::Thesis) => "thesis",
     };
     let dt_s = 1.0 / rate_hz;
-    let summary = match link {
+    let log_path = args.log.clone().or(loaded.config.logging.mcap.clone());
+    let (log_thread, log_queue) = match &log_path {
+        Some(path) => {
+            let (config_origin, config_toml) = match args.model.config_path() {
+                Some(p) => (
+                    p.display().to_string(),
+                    std::fs::read_to_string(p)
+                        .with_context(|| format!("cannot read {}", p.display()))?,
+                ),
+                None => (EMBEDDED_NAME.to_string(), EMBEDDED_CONFIG.to_string()),
+            };
+            let header = LogHeader::new(
+                std::env::args().collect::<Vec<_>>().join(" "),
+                config_origin,
+                config_toml,
+                loaded.model.kinematics(),
+                profile.clone(),
+                choices.clone(),
+                rate_hz,
+            );
+            let (thread, queue) = LogThread::start(
+                path,
+                header,
+                loaded.config.logging.queue_len,
+                Duration::from_millis(loaded.config.logging.flush_interval_ms),
+            )?;
+            let queue: Box<dyn RecordSink + Send> = Box::new(queue);
+            (Some(thread), Some(queue))
+        }
+        None => (None, None),
+    };
+    let mut summary = match link {
         RunLink::Virtual(link) => {
             let thread = LoopThread {
                 supervisor,
@@ -813,7 +874,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 phase_lock: false,
                 realtime,
                 telemetry: None,
-                log: None,
+                log: log_queue,
                 commands: None,
                 accumulator: RunAccumulator::new(dt_s, true),
             };
@@ -830,7 +891,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 phase_lock: true,
                 realtime,
                 telemetry: None,
-                log: None,
+                log: log_queue,
                 commands: None,
                 accumulator: RunAccumulator::new(dt_s, false),
             };
@@ -843,6 +904,18 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             s
         }
     };
+    if let (Some(thread), Some(path)) = (log_thread, log_path) {
+        let stats = thread
+            .finish()
+            .with_context(|| format!("the log {}", path.display()))?;
+        summary.log = Some(LogSummary {
+            path,
+            records: stats.writer.records,
+            dropped: stats.dropped,
+            flushes: stats.writer.flushes,
+            flush_max_ms: stats.writer.flush_max_ns as f64 * 1e-6,
+        });
+    }
     for w in &summary.realtime_warnings {
         eprintln!("bbr run: warning: {w}");
     }

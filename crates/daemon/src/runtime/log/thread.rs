@@ -79,6 +79,16 @@ impl LogQueue {
     }
 }
 
+impl crate::runtime::daemon_loop::RecordSink for LogQueue {
+    fn push(&mut self, record: &LoopRecord) {
+        LogQueue::push(self, record);
+    }
+
+    fn dropped(&self) -> u64 {
+        LogQueue::dropped(self)
+    }
+}
+
 /// What a finished log holds.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LogThreadStats {
