@@ -335,10 +335,11 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
         assert_eq!(recs[first - 1].mode, Mode::Balancing, "{kind}");
         assert_ne!(recs[first - 1].command_nm, Vector3::zeros(), "{kind}");
         // Seen in the tick the link first reports it (the current check
-        // waits for 5 ticks of it; a push needs time to tip the robot).
+        // filters and waits; a push needs time to tip the robot).
         let delay = first as u64 - AT;
         match kind {
-            "current_mismatch" => assert_eq!(delay, 4, "{kind}"),
+            // Both currents low-passed (50 ms), then 5 ticks of it.
+            "current_mismatch" => assert!((4..=10).contains(&delay), "{kind}: {delay}"),
             "tilt_limit" => assert!(delay < 100, "{kind}: {delay}"),
             _ => assert_eq!(delay, 0, "{kind}"),
         }

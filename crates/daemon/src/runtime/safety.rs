@@ -115,6 +115,10 @@ pub enum Refusal {
     WrongMode(Mode),
 }
 
+/// The time constant of the low-pass on the commanded and measured
+/// currents before they are compared \[s\].
+pub const CURRENT_FILTER_S: f64 = 0.05;
+
 /// The limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyLimits {
@@ -169,6 +173,7 @@ pub struct Safety {
     balancing_s: f64,
     overruns_in_a_row: u32,
     mismatches_in_a_row: u32,
+    currents_filtered_a: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Safety {
@@ -182,6 +187,7 @@ impl Safety {
             balancing_s: 0.0,
             overruns_in_a_row: 0,
             mismatches_in_a_row: 0,
+            currents_filtered_a: None,
         }
     }
 
@@ -224,10 +230,23 @@ impl Safety {
         } else {
             0
         };
+        // Both currents low-passed (τ = 50 ms) before they are compared: the
+        // drivers follow the command a few milliseconds late (transport,
+        // current loop), which on a noisy torque makes large one-tick
+        // differences; a motor that does not follow differs on average.
         let mismatch = f.currents_a.and_then(|(commanded, measured)| {
+            let a = (self.dt_s / CURRENT_FILTER_S).min(1.0);
+            match &mut self.currents_filtered_a {
+                Some((c, m)) => {
+                    *c += (commanded - *c) * a;
+                    *m += (measured - *m) * a;
+                }
+                None => self.currents_filtered_a = Some((commanded, measured)),
+            }
+            let (c, m) = self.currents_filtered_a?;
             (0..3)
-                .find(|&i| (commanded[i] - measured[i]).abs() > self.limits.current_mismatch_a)
-                .map(|i| (i, commanded[i], measured[i]))
+                .find(|&i| (c[i] - m[i]).abs() > self.limits.current_mismatch_a)
+                .map(|i| (i, c[i], m[i]))
         });
         self.mismatches_in_a_row = if mismatch.is_some() {
             self.mismatches_in_a_row + 1
@@ -472,5 +491,49 @@ mod tests {
         );
         s.tick(&TickFindings::default(), &Vector3::zeros());
         assert_eq!(s.mode(), Mode::Balancing);
+    }
+
+    #[test]
+    fn a_late_noisy_current_is_no_mismatch_but_a_dead_motor_is() {
+        // Commanded ±1.5 A of white noise around 0.3 A, measured 2 ticks
+        // late: one-tick differences reach 3 A, the average none.
+        let mut seed = 12345u64;
+        let mut noise = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
+        };
+        let mut s = balancing();
+        let mut history = [Vector3::zeros(); 3];
+        for _ in 0..2000 {
+            let c = Vector3::new(0.3 + noise(), noise(), -0.3 + noise());
+            history.rotate_right(1);
+            history[0] = c;
+            let f = TickFindings {
+                currents_a: Some((c, history[2])),
+                ..Default::default()
+            };
+            s.tick(&f, &Vector3::new(1.0, 1.0, 1.0));
+        }
+        assert_eq!(s.mode(), Mode::Balancing, "{:?}", s.fault());
+        // Wheel 3 stops following: its current reads 0 while 2 A is asked.
+        let mut ticks = 0;
+        while s.mode() == Mode::Balancing && ticks < 200 {
+            let c = Vector3::new(noise(), noise(), 2.0 + noise());
+            let m = Vector3::new(c[0], c[1], 0.0);
+            let f = TickFindings {
+                currents_a: Some((c, m)),
+                ..Default::default()
+            };
+            s.tick(&f, &Vector3::new(1.0, 1.0, 1.0));
+            ticks += 1;
+        }
+        assert_eq!(s.mode(), Mode::Fault);
+        assert!(matches!(
+            s.fault(),
+            Some(FaultReason::CurrentMismatch { wheel: 2, .. })
+        ));
+        assert!(ticks < 40, "found after {ticks} ticks");
     }
 }

@@ -18,6 +18,14 @@ use bbr_io::{
 use nalgebra::Vector3;
 use std::time::Instant;
 
+/// Commands sent before a tripped command watchdog in the motor feedback
+/// counts as a fault (20 ticks, 100 ms: the drivers tripped it while the
+/// daemon was starting, and clear it once commands flow).
+const WATCHDOG_GRACE_COMMANDS: u64 = 20;
+/// Feedback readings in a row with the command watchdog tripped that make
+/// it a fault (20 ticks, 100 ms).
+const WATCHDOG_FAULT_READINGS: u32 = 20;
+
 /// What the link counted since it started (the links' own counters are in
 /// their [`LinkHealth`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -67,6 +75,7 @@ pub struct SerialLink<I, M> {
     enable: [bool; 3],
     stats: SerialLinkStats,
     motor_fault_bits: u32,
+    watchdog_readings: u32,
     measured_current_a: Option<Vector3<f64>>,
     last_command_nm: Vector3<f64>,
     torque_constant_nm_a: Option<f64>,
@@ -102,6 +111,7 @@ where
             enable: [true; 3],
             stats: SerialLinkStats::default(),
             motor_fault_bits: 0,
+            watchdog_readings: 0,
             measured_current_a: None,
             last_command_nm: Vector3::zeros(),
             torque_constant_nm_a: None,
@@ -205,10 +215,26 @@ where
                 }
                 self.last_feedback_seq = Some(id);
                 self.wheel_angle_rad = Vector3::from(r.wheel_angle_rad);
-                self.motor_fault_bits = r
+                let mut bits = r
                     .wheel_faults
                     .iter()
                     .fold(r.board_faults, |acc, &f| acc | f);
+                // A tripped command watchdog is the drivers' answer to our
+                // own silence: before the loop's commands have reached them
+                // (the start), or while the loop stalled (counted as its
+                // overruns). It is a fault when it lasts.
+                let watchdog = bbr_io::protocol::motor::board_fault::WATCHDOG;
+                self.watchdog_readings = if bits & watchdog != 0 {
+                    self.watchdog_readings + 1
+                } else {
+                    0
+                };
+                if self.stats.commands_sent < WATCHDOG_GRACE_COMMANDS
+                    || self.watchdog_readings < WATCHDOG_FAULT_READINGS
+                {
+                    bits &= !watchdog;
+                }
+                self.motor_fault_bits = bits;
                 self.measured_current_a = r
                     .current_a
                     .map(|c| Vector3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2])));
