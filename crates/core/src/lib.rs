@@ -15,6 +15,7 @@ pub mod estimate;
 pub mod filter;
 pub mod lqr;
 pub mod lti;
+pub mod mpc;
 pub mod reference;
 pub mod riccati;
 pub mod siso;
