@@ -29,6 +29,9 @@ pub struct Config {
     /// `[reference]`: the reference generator's limits.
     #[serde(default)]
     pub reference: ReferenceConfig,
+    /// `[mpc]`: the model-predictive position controller (`--controller mpc`).
+    #[serde(default)]
+    pub mpc: crate::runtime::mpc::MpcConfig,
     /// `[serial]`: the robot's serial links (`bbr run`), as `bbr_io::IoConfig`
     /// (`[serial.imu]`, `[serial.motors]`); absent in simulation.
     #[serde(default)]
@@ -123,6 +126,14 @@ pub enum LoadError {
         /// The field and the rule.
         error: crate::design::lqr::LqrConfigError,
     },
+    /// A value of the `[mpc]` section breaks a rule.
+    #[error("{origin}: {error}")]
+    InvalidMpc {
+        /// The file.
+        origin: String,
+        /// The field and the rule.
+        error: crate::runtime::mpc::MpcConfigError,
+    },
     /// A value of the `[serial]` section breaks a rule.
     #[error("{origin}: serial.{error}")]
     InvalidSerial {
@@ -185,6 +196,13 @@ impl Config {
                 origin: origin.to_string(),
                 error,
             })?;
+        config
+            .mpc
+            .validate(config.lqr.loop_rate_hz)
+            .map_err(|error| LoadError::InvalidMpc {
+                origin: origin.to_string(),
+                error,
+            })?;
         Ok(config)
     }
 
@@ -227,5 +245,6 @@ mod tests {
         assert_eq!(c.robot, RobotConfig::thesis());
         assert_eq!(c.model, ModelConfig::default());
         assert_eq!(c.lqr, LqrConfig::default());
+        assert_eq!(c.mpc, crate::runtime::mpc::MpcConfig::default());
     }
 }

@@ -21,14 +21,15 @@
 //!   subject to x_{k+1} = A x_k + B u_k,  x_0 the estimate,
 //!              |M_i1 τx_k + M_i2 τy_k| ≤ τ_max − margin   (each wheel i, k = 0..N−1),
 //!              ‖(ψx_k, ψy_k)‖ ≤ ψ_max + ε_k,  ‖(ẋ_k, ẏ_k)‖ ≤ v_max + ε'_k  (k = 1..N),
-//!              ψ_N = 0, ψ̇_N = 0   (the terminal set).
+//!              ψ_N = 0, ψ̇_N = 0, ‖(ẋ_N, ẏ_N)‖ ≤ 0.95 v_max + ε'_N   (the terminal set).
 //! ```
 //!
 //! The terminal set (upright and still at the horizon's end, rolling on at
-//! a speed within the bound) is invariant with u = 0, so a plan shifted by
+//! a speed 5% within the bound) is invariant with u = 0, so a plan shifted by
 //! a step stays feasible: the bounds cannot trap a later plan. Without it
-//! the non-minimum-phase zero does: a ball at the speed limit that still
-//! leans forward has to speed up to lean back. The tilt and speed bounds are
+//! the non-minimum-phase zero does: to brake, the body leans back, and to
+//! lean back the wheels first push the ball on, faster; a ball at the speed
+//! limit could only cruise on past its goal. The 5% leave room for that. The tilt and speed bounds are
 //! softened with slacks ε ≥ 0 under an exact (linear, 10⁸ per unit of the
 //! bound) and a quadratic penalty, so that a start outside them (a push, a
 //! model error) still gives a plan that returns within them as fast as it

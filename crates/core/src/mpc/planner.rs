@@ -29,6 +29,10 @@ const SPEED: [usize; 2] = [4, 5];
 /// relative to the bound: large enough that the slack stays zero whenever
 /// the bounds can be met.
 const SLACK_LINEAR: f64 = 1e8;
+/// The terminal set's speed bound is this fraction below the speed limit:
+/// braking (leaning back) first speeds the ball up (the non-minimum-phase
+/// zero), so a plan that ends at the limit could only cruise on.
+const TERMINAL_SPEED_MARGIN: f64 = 0.05;
 /// The quadratic penalty on a bound's relative slack.
 const SLACK_QUADRATIC: f64 = 1e5;
 
@@ -217,6 +221,9 @@ impl MpcPlanner {
             b_buf[soc0 + 3 * k] = settings.tilt_limit_rad;
             b_buf[soc0 + 3 * (n + k)] = settings.speed_limit_m_s;
         }
+        // The terminal set's speed: below the bound by a margin, from which
+        // the ball can still be braked within the bound.
+        b_buf[soc0 + 3 * (2 * n - 1)] = settings.speed_limit_m_s * (1.0 - TERMINAL_SPEED_MARGIN);
         let mut cones: Vec<SupportedConeT<f64>> =
             vec![ZeroConeT(dyn_rows), NonnegativeConeT(torque_rows + 2 * n)];
         cones.extend(std::iter::repeat_n(SecondOrderConeT(3), 2 * n));

@@ -63,6 +63,9 @@ pub enum RunController {
     Lqr,
     /// The SISO cascade.
     Siso,
+    /// The model-predictive position controller (`[mpc]`; the planner on
+    /// its own thread), tracked by the LQR.
+    Mpc,
 }
 
 /// The estimator on the command line.
@@ -550,7 +553,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         controller: match args.controller {
             RunController::Lqr => ControllerKind::Lqr,
             RunController::Siso => ControllerKind::Siso,
+            RunController::Mpc => ControllerKind::Mpc,
         },
+        mpc: loaded.config.mpc.clone(),
         estimator: match args.estimator {
             RunEstimator::Complementary => EstimatorKind::Complementary,
             RunEstimator::Kalman => EstimatorKind::Kalman,

@@ -2,7 +2,7 @@
 
 use super::model::ModelArgs;
 use crate::design::gains_file::{GainsFile, params_hash};
-use crate::runtime::assemble::LoopChoices;
+use crate::runtime::assemble::{LoopChoices, MpcPlannerMode};
 use crate::runtime::control_loop::ControllerKind;
 use crate::runtime::estimator::EstimatorKind;
 use crate::sim::mcap_log::McapLogger;
@@ -26,6 +26,8 @@ pub enum SimController {
     Lqr,
     /// The SISO cascade.
     Siso,
+    /// The model-predictive position controller (`[mpc]`), tracked by the LQR.
+    Mpc,
     /// No controller.
     None,
 }
@@ -217,6 +219,12 @@ fn print_summary(s: &Summary) {
         "  tilt estimation RMS:  {:.3} deg",
         s.rms_tilt_estimation_error_deg
     );
+    if let Some(m) = &s.mpc {
+        println!(
+            "  mpc:                  {} plans, {} failed solves; {} ticks on a plan, {} on the LQR fallback ({} fallbacks)",
+            m.plans, m.solve_failures, m.tracking_ticks, m.fallback_ticks, m.fallback_events
+        );
+    }
 }
 
 /// Runs `bbr sim`.
@@ -236,6 +244,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     let controller = match args.controller {
         SimController::Lqr => ControllerKind::Lqr,
         SimController::Siso => ControllerKind::Siso,
+        SimController::Mpc => ControllerKind::Mpc,
         SimController::None => ControllerKind::None,
     };
     let lqr_gains = match &args.gains {
@@ -273,6 +282,8 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
                     yaw_weight: args.yaw_weight.unwrap_or(DEFAULT_YAW_WEIGHT),
                 },
             },
+            mpc: loaded.config.mpc.clone(),
+            mpc_planner: MpcPlannerMode::Inline,
         },
         profile,
         noise_name: match args.noise {
@@ -299,6 +310,9 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         scenario.torque_offset_nm = nalgebra::Vector3::new(v[0], v[1], v[2]);
     }
     if let Some(y) = args.yaw_deg {
+        if controller == ControllerKind::Mpc && y != 0.0 {
+            bail!("--yaw-deg: the MPC plans with the heading at 0; turn with --controller lqr");
+        }
         scenario.yaw_target_rad = y.to_radians();
     }
     let mut logger = match &args.log {

@@ -3,6 +3,8 @@
 
 use super::control_loop::{ControlLoop, ControllerKind, Law};
 use super::estimator::{Estimator, EstimatorKind, EstimatorSetup};
+use super::mpc::{InlinePlanner, MpcConfig, MpcTracker, PlanSource, planner_for};
+use super::mpc_thread::{MpcThread, MpcThreadSettings};
 use crate::design::lqr::{LqrConfig, design as design_lqr};
 use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
 use bbr_core::estimate::BallAxisModel;
@@ -37,6 +39,21 @@ pub struct LoopChoices {
     /// How wheel torques beyond the motors' limit are handled (default:
     /// each wheel clipped on its own).
     pub allocation: AllocationMethod,
+    /// The MPC's settings (the `[mpc]` section), for `ControllerKind::Mpc`.
+    pub mpc: MpcConfig,
+    /// Where the MPC's planner runs.
+    pub mpc_planner: MpcPlannerMode,
+}
+
+/// Where the MPC's planner runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MpcPlannerMode {
+    /// On its own thread at `mpc.rate_hz` (the robot).
+    #[default]
+    Thread,
+    /// In the loop's thread every `loop_rate / mpc.rate_hz` ticks, on the
+    /// loop's clock (`bbr sim`: deterministic).
+    Inline,
 }
 
 impl Default for LoopChoices {
@@ -50,6 +67,8 @@ impl Default for LoopChoices {
             flip_lqr_sign: false,
             lqr_feedforward: true,
             allocation: AllocationMethod::Clip,
+            mpc: MpcConfig::default(),
+            mpc_planner: MpcPlannerMode::Thread,
         }
     }
 }
@@ -104,21 +123,48 @@ pub fn build_loop(
     let p = model.params();
     let dt_s = 1.0 / lqr.loop_rate_hz;
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let lqr_law = || -> anyhow::Result<LqrLaw> {
+        let k = match choices.lqr_gains {
+            Some(k) => k,
+            None => design_lqr(model, lqr)?.k_discrete,
+        };
+        let k = if choices.flip_lqr_sign { -k } else { k };
+        let law = LqrLaw::from_wheel_gain(&k, &m)
+            .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
+        Ok(if choices.lqr_feedforward {
+            law.with_feedforward(lqr_feedforward(model)?)
+        } else {
+            law
+        })
+    };
     let law = match choices.controller {
         ControllerKind::None => Law::None,
-        ControllerKind::Lqr => {
-            let k = match choices.lqr_gains {
-                Some(k) => k,
-                None => design_lqr(model, lqr)?.k_discrete,
+        ControllerKind::Lqr => Law::Lqr(lqr_law()?),
+        ControllerKind::Mpc => {
+            let cfg = &choices.mpc;
+            cfg.validate(lqr.loop_rate_hz)?;
+            let planner = planner_for(model, cfg)?;
+            let source = match choices.mpc_planner {
+                MpcPlannerMode::Inline => PlanSource::Inline(InlinePlanner::new(
+                    Box::new(planner),
+                    cfg.ticks_per_plan(lqr.loop_rate_hz),
+                )),
+                MpcPlannerMode::Thread => {
+                    let (thread, link) = MpcThread::start(
+                        planner,
+                        MpcThreadSettings {
+                            rate_hz: cfg.rate_hz,
+                        },
+                    )?;
+                    PlanSource::Thread(link, Some(thread))
+                }
             };
-            let k = if choices.flip_lqr_sign { -k } else { k };
-            let law = LqrLaw::from_wheel_gain(&k, &m)
-                .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
-            Law::Lqr(if choices.lqr_feedforward {
-                law.with_feedforward(lqr_feedforward(model)?)
-            } else {
-                law
-            })
+            Law::Mpc(Box::new(MpcTracker::new(
+                lqr_law()?,
+                source,
+                cfg.max_plan_age_s,
+                cfg.horizon_steps,
+            )))
         }
         ControllerKind::Siso => {
             let plants = crate::design::check::siso_plants(model)?;

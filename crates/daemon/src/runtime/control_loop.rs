@@ -4,9 +4,11 @@
 
 use super::estimator::Estimator;
 use super::frame::SensorFrame;
+use super::mpc::{MpcCounters, MpcTracker};
 use bbr_core::control::allocate::Allocated;
 use bbr_core::control::{Allocation, ControlLaw, LqrLaw, Reference, SisoLaw, StateVector};
 use bbr_core::filter::Fir;
+use bbr_core::mpc::ReferencePreview;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +21,8 @@ pub enum ControllerKind {
     Lqr,
     /// The SISO cascade (Sec. 4.4).
     Siso,
+    /// The model-predictive position controller (issue 9), tracked by the LQR.
+    Mpc,
     /// No control: zero torque (the robot falls).
     None,
 }
@@ -29,6 +33,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Lqr => "lqr",
             ControllerKind::Siso => "siso",
+            ControllerKind::Mpc => "mpc",
             ControllerKind::None => "none",
         }
     }
@@ -41,15 +46,18 @@ pub enum Law {
     Lqr(LqrLaw),
     /// The SISO cascade.
     Siso(Box<SisoLaw>),
+    /// The MPC's plan tracked by the LQR.
+    Mpc(Box<MpcTracker>),
     /// Zero torque.
     None,
 }
 
 impl Law {
-    fn update(&mut self, x: &StateVector, r: &Reference) -> Vector3<f64> {
+    fn update(&mut self, x: &StateVector, r: &Reference, tau_ff_nm: [f64; 2]) -> Vector3<f64> {
         match self {
             Law::Lqr(l) => l.update(x, r),
             Law::Siso(l) => l.update(x, r),
+            Law::Mpc(m) => m.control(x, r, tau_ff_nm),
             Law::None => Vector3::zeros(),
         }
     }
@@ -115,16 +123,56 @@ impl ControlLoop {
         self.ticks
     }
 
+    /// The MPC's counters, when the MPC runs.
+    pub fn mpc_counters(&self) -> Option<MpcCounters> {
+        match &self.law {
+            Law::Mpc(m) => Some(m.counters()),
+            _ => None,
+        }
+    }
+
+    /// The MPC's tracker, when the MPC runs.
+    pub fn mpc(&self) -> Option<&MpcTracker> {
+        match &self.law {
+            Law::Mpc(m) => Some(m),
+            _ => None,
+        }
+    }
+
     /// One tick. `measurement_offset` is added to the estimate before the
-    /// controller sees it (the roll disturbance of Sec. 4.3.4).
+    /// controller sees it (the roll disturbance of Sec. 4.3.4). The MPC sees
+    /// `reference` held over its horizon (see [`Self::tick_previewed`]).
     pub fn tick(
         &mut self,
         frame: &SensorFrame,
         reference: &Reference,
         measurement_offset: &StateVector,
     ) -> TickOutput {
+        self.tick_previewed(frame, reference, None, measurement_offset)
+    }
+
+    /// One tick with the reference over the MPC's horizon (sample k at the
+    /// frame's time + (k + 1) MPC steps); other laws ignore it.
+    pub fn tick_previewed(
+        &mut self,
+        frame: &SensorFrame,
+        reference: &Reference,
+        preview: Option<&ReferencePreview>,
+        measurement_offset: &StateVector,
+    ) -> TickOutput {
         self.ticks += 1;
         let estimate = self.estimator.update(frame, &self.last_tau_virtual_nm) + measurement_offset;
+        // The MPC plans in the world frame; its plan at this instant is the
+        // reference the LQR tracks, its torques are fed forward.
+        let (planned, tau_ff_nm) = match &mut self.law {
+            Law::Mpc(m) => {
+                let t_s = frame.t_ns as f64 * 1e-9;
+                m.exchange(t_s, &estimate, reference, preview);
+                m.reference_at(t_s, reference)
+            }
+            _ => (*reference, [0.0; 2]),
+        };
+        let reference = &planned;
         // The laws were designed at ψz = 0: the wheels push along the body's
         // heading, so positions, velocities and accelerations are seen in
         // the heading frame (the tilt angles already are).
@@ -136,7 +184,7 @@ impl ControlLoop {
         reference_h.accel_m_s2 = [c * ax + s * ay, -s * ax + c * ay];
         let raw = self
             .law
-            .update(&to_heading_frame(&estimate, yaw), &reference_h);
+            .update(&to_heading_frame(&estimate, yaw), &reference_h, tau_ff_nm);
         let tau = match &mut self.torque_filter {
             Some(f) => f.step(raw),
             None => raw,

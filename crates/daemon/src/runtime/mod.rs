@@ -8,5 +8,7 @@ pub mod control_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
+pub mod mpc;
+pub mod mpc_thread;
 pub mod safety;
 pub mod serial_link;

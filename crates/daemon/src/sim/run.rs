@@ -6,10 +6,11 @@ use super::robot::SimRobot;
 use super::scenario::{Scenario, ScenarioKind};
 use super::summary::{Summary, SummaryBuilder};
 use crate::design::lqr::LqrConfig;
-use crate::runtime::assemble::{LoopChoices, build_loop};
+use crate::runtime::assemble::{LoopChoices, MpcPlannerMode, build_loop};
 use crate::runtime::clock::{Clock, SimClock};
 use crate::runtime::frame::SensorFrame;
 use crate::runtime::link::RobotLink;
+use bbr_core::mpc::ReferencePreview;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::{BallBot, Kinematics, ModelParams};
 use nalgebra::Vector3;
@@ -77,7 +78,14 @@ pub fn run(
     mut on_record: impl FnMut(&TickRecord),
 ) -> anyhow::Result<Summary> {
     let model = BallBot::new(setup.params, setup.kinematics);
-    let mut control = build_loop(&model, &setup.lqr, &setup.choices, &setup.profile)?;
+    // The MPC's planner is stepped on the simulated clock: deterministic.
+    let choices = LoopChoices {
+        mpc_planner: MpcPlannerMode::Inline,
+        ..setup.choices.clone()
+    };
+    let mut control = build_loop(&model, &setup.lqr, &choices, &setup.profile)?;
+    let mpc_step_s = setup.choices.mpc.step_s;
+    let preview_len = control.mpc().map(|m| m.horizon_len());
     let robot = SimRobot::new(
         setup.params,
         setup.kinematics,
@@ -102,7 +110,18 @@ pub fn run(
         let t_s = link.clock.now_ns() as f64 * 1e-9;
         let frame = link.sense();
         let reference = scenario.reference(t_s);
-        let out = control.tick(&frame, &reference, &scenario.measurement_offset(t_s));
+        let preview = preview_len.map(|n| {
+            ReferencePreview::from_fn(n, |k| {
+                let r = scenario.reference(t_s + (k + 1) as f64 * mpc_step_s);
+                ([r.state[0], r.state[1]], [r.state[5], r.state[6]])
+            })
+        });
+        let out = control.tick_previewed(
+            &frame,
+            &reference,
+            preview.as_ref(),
+            &scenario.measurement_offset(t_s),
+        );
         let robot = link.robot();
         let truth = *robot.state();
         let record = TickRecord {
@@ -131,7 +150,7 @@ pub fn run(
     let elapsed = wall.elapsed().as_secs_f64();
     let simulated = link.clock.now_ns() as f64 * 1e-9;
     let is_move = matches!(scenario.kind, ScenarioKind::Move | ScenarioKind::Demo);
-    Ok(summary.finish(
+    let mut summary = summary.finish(
         scenario.kind.name(),
         setup.choices.controller.name(),
         setup.choices.estimator.name(),
@@ -145,5 +164,7 @@ pub fn run(
         } else {
             f64::INFINITY
         },
-    ))
+    );
+    summary.mpc = control.mpc_counters();
+    Ok(summary)
 }

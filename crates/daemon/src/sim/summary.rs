@@ -60,6 +60,9 @@ pub struct Summary {
     /// Simulated seconds per wall-clock second (the one figure that is not
     /// deterministic).
     pub sim_speed: f64,
+    /// The MPC's events (`--controller mpc` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc: Option<crate::runtime::mpc::MpcCounters>,
 }
 
 /// Accumulates a run's figures.
@@ -195,6 +198,7 @@ impl SummaryBuilder {
             fell: self.fell(),
             fell_at_s: self.fell_at_s,
             sim_speed,
+            mpc: None,
         }
     }
 }

@@ -1,0 +1,126 @@
+//! Issue 9, must-show 3: the move from (0, 0) to (3, 1) through the library
+//! functions `bbr sim` uses (physical model, default config, the true state,
+//! no noise, 3.75 N m). The MPC keeps the tilt within 10° and every wheel
+//! torque within 3.75 N m (before the allocation's limit: the controller's
+//! own demand) and arrives sooner than the LQR and the SISO cascade. The
+//! arrival time is the summary's position settling time: from the move's
+//! start until the ball stays within 2.5% of the 3.16 m move (7.9 cm) of
+//! the set point. Figures are printed with `--nocapture`.
+
+use bbr_daemon::config::Config;
+use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::control_loop::ControllerKind;
+use bbr_daemon::runtime::estimator::EstimatorKind;
+use bbr_daemon::sim::run::{SimSetup, run};
+use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
+use bbr_daemon::sim::summary::Summary;
+use bbr_plant::Kinematics;
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_plant::torque::decoupling_matrix;
+use nalgebra::Vector3;
+
+struct Run {
+    summary: Summary,
+    /// The largest wheel torque the controller asked for (M τ̃, before the
+    /// allocation's limit) \[N m\].
+    peak_demand_nm: f64,
+    /// The largest true tilt \[deg\].
+    peak_tilt_deg: f64,
+}
+
+fn run_move(config: &Config, controller: ControllerKind) -> Run {
+    let params = config.robot_params().unwrap().model;
+    let setup = SimSetup {
+        params,
+        kinematics: Kinematics::Physical,
+        lqr: config.lqr.clone(),
+        choices: LoopChoices {
+            controller,
+            estimator: EstimatorKind::Truth,
+            mpc: config.mpc.clone(),
+            ..LoopChoices::default()
+        },
+        profile: SensorProfile::off(),
+        noise_name: "off".into(),
+        seed: 1,
+    };
+    let scenario = Scenario::new(
+        ScenarioKind::Move,
+        None,
+        None,
+        None,
+        &config.reference.limits().unwrap(),
+    )
+    .unwrap();
+    let m = decoupling_matrix(params.alpha_rad, params.beta_rad);
+    let mut peak_demand_nm = 0.0f64;
+    let mut peak_tilt = 0.0f64;
+    let mut next_print = 0.0;
+    let summary = run(&setup, &scenario, |r| {
+        let demand = m * Vector3::from(r.tau_virtual_nm);
+        peak_demand_nm = peak_demand_nm.max(demand.amax());
+        peak_tilt = peak_tilt.max(r.tilt_rad);
+        let t = r.t_ns as f64 * 1e-9;
+        if std::env::var_os("MPC_MOVE_TRACE").is_some() && t >= next_print {
+            next_print += 0.25;
+            println!(
+                "{} t {t:5.2} x {:6.3} y {:6.3} ref ({:6.3}, {:6.3}) v {:5.3} tilt {:5.2} deg",
+                controller.name(),
+                r.truth[0],
+                r.truth[1],
+                r.reference[0],
+                r.reference[1],
+                r.truth[5].hypot(r.truth[6]),
+                r.tilt_rad.to_degrees()
+            );
+        }
+    })
+    .unwrap();
+    Run {
+        summary,
+        peak_demand_nm,
+        peak_tilt_deg: peak_tilt.to_degrees(),
+    }
+}
+
+#[test]
+fn the_mpc_arrives_sooner_within_the_limits() {
+    let config = Config::load_or_embedded(None).unwrap();
+    let mpc = run_move(&config, ControllerKind::Mpc);
+    let lqr = run_move(&config, ControllerKind::Lqr);
+    let siso = run_move(&config, ControllerKind::Siso);
+    let t = |r: &Run| r.summary.position_settling_time_s.unwrap_or(f64::INFINITY);
+    let counters = mpc.summary.mpc.unwrap();
+    println!(
+        "move (0, 0) -> (3, 1), physical model, truth, no noise: arrival (2.5%) \
+         mpc {:.3} s, lqr {:.3} s, siso {:.3} s; mpc peak tilt {:.2} deg, peak wheel-torque \
+         demand {:.3} N m (lqr {:.2} deg, {:.3} N m; siso {:.2} deg, {:.3} N m); \
+         mpc {} plans, {} failed, {} fallback ticks",
+        t(&mpc),
+        t(&lqr),
+        t(&siso),
+        mpc.peak_tilt_deg,
+        mpc.peak_demand_nm,
+        lqr.peak_tilt_deg,
+        lqr.peak_demand_nm,
+        siso.peak_tilt_deg,
+        siso.peak_demand_nm,
+        counters.plans,
+        counters.solve_failures,
+        counters.fallback_ticks,
+    );
+    assert!(!mpc.summary.fell);
+    assert!(mpc.peak_tilt_deg <= 10.0, "tilt {} deg", mpc.peak_tilt_deg);
+    assert!(
+        mpc.peak_demand_nm <= 3.75,
+        "wheel torque demand {} N m",
+        mpc.peak_demand_nm
+    );
+    assert!(mpc.summary.peak_torque_nm.iter().all(|&w| w <= 3.75));
+    assert_eq!(mpc.summary.saturated_fraction, 0.0);
+    // It planned all the way (a plan per 4 ticks) and never fell back.
+    assert_eq!(counters.solve_failures, 0);
+    assert_eq!(counters.fallback_ticks, 0);
+    assert!(t(&mpc) < t(&lqr), "mpc {} s, lqr {} s", t(&mpc), t(&lqr));
+    assert!(t(&mpc) < t(&siso), "mpc {} s, siso {} s", t(&mpc), t(&siso));
+}
