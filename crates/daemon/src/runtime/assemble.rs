@@ -120,6 +120,33 @@ pub fn build_loop(
     choices: &LoopChoices,
     profile: &SensorProfile,
 ) -> anyhow::Result<ControlLoop> {
+    build_loop_with(model, lqr, choices, profile, None)
+}
+
+/// Builds an MPC loop (whatever `choices.controller` says) whose plans come
+/// from `source` (for example an [`MpcThread`] started by the caller on a
+/// planner of its own).
+pub fn build_mpc_loop(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+    source: PlanSource,
+) -> anyhow::Result<ControlLoop> {
+    let choices = LoopChoices {
+        controller: ControllerKind::Mpc,
+        ..choices.clone()
+    };
+    build_loop_with(model, lqr, &choices, profile, Some(source))
+}
+
+fn build_loop_with(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+    mpc_source: Option<PlanSource>,
+) -> anyhow::Result<ControlLoop> {
     let p = model.params();
     let dt_s = 1.0 / lqr.loop_rate_hz;
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
@@ -143,13 +170,14 @@ pub fn build_loop(
         ControllerKind::Mpc => {
             let cfg = &choices.mpc;
             cfg.validate(lqr.loop_rate_hz)?;
-            let planner = planner_for(model, cfg)?;
-            let source = match choices.mpc_planner {
-                MpcPlannerMode::Inline => PlanSource::Inline(InlinePlanner::new(
-                    Box::new(planner),
+            let source = match (mpc_source, choices.mpc_planner) {
+                (Some(source), _) => source,
+                (None, MpcPlannerMode::Inline) => PlanSource::Inline(InlinePlanner::new(
+                    Box::new(planner_for(model, cfg)?),
                     cfg.ticks_per_plan(lqr.loop_rate_hz),
                 )),
-                MpcPlannerMode::Thread => {
+                (None, MpcPlannerMode::Thread) => {
+                    let planner = planner_for(model, cfg)?;
                     let (thread, link) = MpcThread::start(
                         planner,
                         MpcThreadSettings {

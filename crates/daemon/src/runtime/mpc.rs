@@ -321,6 +321,11 @@ impl MpcTracker {
         self.plan.as_ref()
     }
 
+    /// Whether the last tick tracked a plan (not the fallback).
+    pub fn is_tracking(&self) -> bool {
+        self.tracking
+    }
+
     /// Samples in a preview.
     pub fn horizon_len(&self) -> usize {
         self.horizon_len
