@@ -6,6 +6,7 @@
 //! noise. Figures are printed with `--nocapture`.
 
 use bbr_core::control::AllocationMethod;
+use bbr_core::control::qp_allocate::{DEFAULT_YAW_WEIGHT, TILT_FIRST_YAW_WEIGHT};
 use bbr_daemon::config::Config;
 use bbr_daemon::runtime::assemble::LoopChoices;
 use bbr_daemon::runtime::control_loop::ControllerKind;
@@ -71,22 +72,31 @@ fn largest_recoverable_deg(config: &Config, allocation: AllocationMethod) -> f64
 fn the_qp_allocator_recovers_from_a_larger_tilt_than_clipping() {
     let config = Config::load_or_embedded(None).unwrap();
     let clip = largest_recoverable_deg(&config, AllocationMethod::Clip);
-    let tilt_first = largest_recoverable_deg(&config, AllocationMethod::qp());
+    let default = largest_recoverable_deg(&config, AllocationMethod::qp());
+    let tilt_first = largest_recoverable_deg(
+        &config,
+        AllocationMethod::Qp {
+            yaw_weight: TILT_FIRST_YAW_WEIGHT,
+        },
+    );
     let balanced = largest_recoverable_deg(&config, AllocationMethod::Qp { yaw_weight: 1.0 });
-    let yaw_kept = largest_recoverable_deg(&config, AllocationMethod::Qp { yaw_weight: 3.0 });
+    let heavy = largest_recoverable_deg(&config, AllocationMethod::Qp { yaw_weight: 10.0 });
     println!(
         "largest initial pitch the LQR recovers from (physical model, truth, no noise, 3.75 N m): \
-         clip {clip:.2} deg, qp tilt-first (yaw weight 1e-4) {tilt_first:.2} deg, \
-         qp balanced (1) {balanced:.2} deg, qp yaw-kept (3) {yaw_kept:.2} deg"
+         clip {clip:.2} deg, qp default (yaw weight {DEFAULT_YAW_WEIGHT}) {default:.2} deg, \
+         qp tilt-first (1e-4) {tilt_first:.2} deg, qp balanced (1) {balanced:.2} deg, \
+         qp yaw-heavy (10) {heavy:.2} deg"
     );
-    // Least squares in the virtual torques beats clipping ...
+    // Must-show 2: the default QP allocator recovers from a larger tilt
+    // than clipping ...
+    assert!(
+        default > clip + 0.5,
+        "qp default {default} deg, clip {clip} deg"
+    );
+    // ... so does plain least squares in the virtual torques ...
     assert!(
         balanced > clip + 0.5,
         "qp(1) {balanced} deg, clip {clip} deg"
-    );
-    assert!(
-        yaw_kept > clip + 0.5,
-        "qp(3) {yaw_kept} deg, clip {clip} deg"
     );
     // ... but giving yaw up first does not: the heading runs away (several
     // hundred degrees) and couples into the tilt.

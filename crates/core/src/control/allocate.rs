@@ -14,7 +14,8 @@ pub enum AllocationMethod {
     /// The saturation-aware QP of [`super::qp_allocate`]: every wheel within
     /// ±τ_max, the virtual torques as close as possible with the yaw error
     /// weighted by `yaw_weight` relative to the tilt errors
-    /// ([`DEFAULT_YAW_WEIGHT`], 10⁻⁴: tilt first, yaw given up first).
+    /// ([`DEFAULT_YAW_WEIGHT`], 3: yaw kept first, which recovers from the
+    /// largest tilt in the closed loop).
     Qp {
         /// ρ_z in (0, 10⁴] (dimensionless).
         yaw_weight: f64,
@@ -30,7 +31,7 @@ impl AllocationMethod {
         }
     }
 
-    /// The QP with the tilt-first yaw weight [`DEFAULT_YAW_WEIGHT`].
+    /// The QP with the default yaw weight [`DEFAULT_YAW_WEIGHT`].
     pub fn qp() -> Self {
         AllocationMethod::Qp {
             yaw_weight: DEFAULT_YAW_WEIGHT,

@@ -14,13 +14,14 @@
 //!     subject to  −τ_max ≤ w_i ≤ τ_max,   i = 1, 2, 3,
 //! ```
 //!
-//! with the yaw weight ρ_z > 0. With [`DEFAULT_YAW_WEIGHT`] = 10⁻⁴ it is a
+//! with the yaw weight ρ_z > 0. With [`TILT_FIRST_YAW_WEIGHT`] = 10⁻⁴ it is a
 //! weighted approximation of the lexicographic priority "tilt channels as
 //! close as possible (the Euclidean distance counts both direction and
 //! size), then yaw": the tilt torques are kept to O(ρ_z). ρ_z = 1 is the
-//! plain least-squares projection of τ̃; ρ_z > 1 keeps yaw first. (In the
-//! closed loop, giving yaw up lets the heading run away and couple into the
-//! tilt; see `crates/daemon/tests/allocation_recovery.rs`.) J is J(w) = (w − w₀)ᵀ H (w − w₀) with w₀ = M τ̃ (the
+//! plain least-squares projection of τ̃; ρ_z > 1 keeps yaw first, and the
+//! default, [`DEFAULT_YAW_WEIGHT`] = 3, does: in the closed loop, giving yaw
+//! up lets the heading run away and couple into the tilt (see
+//! `crates/daemon/tests/allocation_recovery.rs`). J is J(w) = (w − w₀)ᵀ H (w − w₀) with w₀ = M τ̃ (the
 //! unconstrained wheel torques) and H = Vᵀ diag(1, 1, ρ_z) V, positive
 //! definite because V is invertible: the QP is strictly convex and its
 //! solution unique. It is the projection of w₀ onto the box in the H metric.
@@ -42,8 +43,16 @@ use super::allocate::Allocated;
 use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 
-/// The yaw channel's weight relative to the tilt channels' (dimensionless).
-pub const DEFAULT_YAW_WEIGHT: f64 = 1e-4;
+/// The yaw channel's weight relative to the tilt channels' (dimensionless):
+/// yaw kept first. In the closed loop this recovers from the largest tilt
+/// (`crates/daemon/tests/allocation_recovery.rs`): giving yaw up instead
+/// ([`TILT_FIRST_YAW_WEIGHT`]) lets the heading run away, which couples
+/// into the tilt.
+pub const DEFAULT_YAW_WEIGHT: f64 = 3.0;
+
+/// The tilt-first yaw weight: the tilt torques as close as possible, yaw
+/// given up first (dimensionless).
+pub const TILT_FIRST_YAW_WEIGHT: f64 = 1e-4;
 
 /// Relative slack on the box when a candidate's feasibility is checked
 /// (rounding in the 2×2 solves), dimensionless.
@@ -238,8 +247,8 @@ mod tests {
     }
 
     #[test]
-    fn gives_up_yaw_before_tilt() {
-        let q = QpAllocator::new(robot_m(), 3.75, DEFAULT_YAW_WEIGHT).unwrap();
+    fn tilt_first_gives_up_yaw_before_tilt() {
+        let q = QpAllocator::new(robot_m(), 3.75, TILT_FIRST_YAW_WEIGHT).unwrap();
         // Roll torque that needs a yaw shift to fit: 4/3 of what fits at τz = 0.
         let k = 2.0 / (3.0 * 45f64.to_radians().cos());
         let t = Vector3::new(3.75 / k * 1.3, 0.0, 0.0);

@@ -112,7 +112,8 @@ pub struct SimArgs {
     #[arg(long, value_enum, default_value = "clip")]
     allocation: SimAllocation,
     /// The QP allocator's yaw weight relative to the tilt channels' (default
-    /// 1e-4: tilt first, yaw given up first; 1: plain least squares).
+    /// 3: yaw kept first; 1: plain least squares; 1e-4: tilt first, yaw
+    /// given up first).
     #[arg(long)]
     yaw_weight: Option<f64>,
     /// Flip the LQR's sign (a broken controller, for testing the checks).
