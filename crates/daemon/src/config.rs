@@ -247,4 +247,38 @@ mod tests {
         assert_eq!(c.lqr, LqrConfig::default());
         assert_eq!(c.mpc, crate::runtime::mpc::MpcConfig::default());
     }
+
+    #[test]
+    fn mpc_errors_name_the_field() {
+        for (from, to, field) in [
+            (
+                "horizon_steps = 50",
+                "horizon_steps = 65",
+                "mpc.horizon_steps",
+            ),
+            (
+                "rate_hz = 50.0",
+                "rate_hz = 50.0\nrate_typo = 1.0",
+                "rate_typo",
+            ),
+            (
+                "tilt_margin_deg = 0.5",
+                "tilt_margin_deg = 20.0",
+                "mpc.tilt_margin_deg",
+            ),
+            (
+                "horizon_steps = 50",
+                "horizon_steps = 5",
+                "mpc.max_plan_age_s",
+            ),
+            ("step_s = 0.02", "step_s = -0.02", "mpc.step_s"),
+        ] {
+            let text = EMBEDDED_CONFIG.replace(from, to);
+            assert_ne!(text, EMBEDDED_CONFIG, "{from}");
+            let e = Config::from_toml(&text, "robot.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{to}: {e}");
+        }
+    }
 }

@@ -370,7 +370,7 @@ impl Plan {
     /// The plan at `t_s`, or `None` before t₀ (beyond a microsecond's
     /// rounding) or at or after its end.
     pub fn sample(&self, t_s: f64) -> Option<PlanSample> {
-        if self.len == 0 || !(self.step_s > 0.0) || !t_s.is_finite() {
+        if self.len == 0 || !(self.step_s.is_finite() && self.step_s > 0.0) || !t_s.is_finite() {
             return None;
         }
         let tau = (t_s - self.t0_s) / self.step_s;

@@ -52,7 +52,7 @@ pub struct MpcPlanner {
 /// Builds an upper-triangular CSC matrix from (row, col, value) triplets
 /// (any order, at most one per entry).
 fn csc(rows: usize, cols: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
-    t.sort_by(|a, b| (a.1, a.0).cmp(&(b.1, b.0)));
+    t.sort_by_key(|e| (e.1, e.0));
     let mut colptr = vec![0usize; cols + 1];
     let mut rowval = Vec::with_capacity(t.len());
     let mut nzval = Vec::with_capacity(t.len());
@@ -323,8 +323,8 @@ impl MpcPlanner {
             let r: PlanarState = [p[0], p[1], 0.0, 0.0, v[0], v[1], 0.0, 0.0];
             let off = NX * (k - 1);
             if k < n {
-                for j in 0..NX {
-                    self.q_buf[off + j] = -self.q_diag[j] * r[j];
+                for (j, (q, r)) in self.q_diag.iter().zip(r).enumerate() {
+                    self.q_buf[off + j] = -q * r;
                 }
             } else {
                 let rv = SMatrix::<f64, NX, 1>::from_column_slice(&r);
