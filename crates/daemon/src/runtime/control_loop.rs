@@ -1,6 +1,8 @@
 //! One tick of the robot's control loop: estimate, control, filter,
 //! allocate, saturate. The same type runs in `bbr sim` (simulated clock) and
-//! on the robot; it allocates nothing per tick.
+//! on the robot; it allocates nothing per tick (but for the MPC's planner
+//! when it is stepped inline, as `bbr sim` does; on the robot it has its own
+//! thread, see `mpc_thread`).
 
 use super::estimator::Estimator;
 use super::frame::SensorFrame;
