@@ -116,7 +116,8 @@ pub struct MpcSettings {
     pub torque_margin_nm: f64,
     /// The interior-point solver's iteration limit.
     pub max_iterations: u32,
-    /// The solver's time limit per solve \[s\].
+    /// The solver's time limit per solve \[s\] (`f64::INFINITY`: none, the
+    /// iteration limit still bounds a solve; for deterministic simulation).
     pub time_limit_s: f64,
     /// The solver's gap and feasibility tolerance (relative and absolute).
     pub tolerance: f64,
@@ -223,7 +224,15 @@ impl MpcSettings {
                 rule: "must be at least 1",
             });
         }
-        positive("time_limit_s", self.time_limit_s)?;
+        // Infinite: none (the iteration limit still bounds a solve), for
+        // simulations that must not depend on the machine's speed.
+        if self.time_limit_s.is_nan() || self.time_limit_s <= 0.0 {
+            return Err(MpcSettingsError {
+                field: "time_limit_s",
+                value: self.time_limit_s,
+                rule: "must be positive (or infinite: none)",
+            });
+        }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1e-2) {
             return Err(MpcSettingsError {
                 field: "tolerance",

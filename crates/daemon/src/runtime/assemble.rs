@@ -172,10 +172,19 @@ fn build_loop_with(
             cfg.validate(lqr.loop_rate_hz)?;
             let source = match (mpc_source, choices.mpc_planner) {
                 (Some(source), _) => source,
-                (None, MpcPlannerMode::Inline) => PlanSource::Inline(InlinePlanner::new(
-                    Box::new(planner_for(model, cfg)?),
-                    cfg.ticks_per_plan(lqr.loop_rate_hz),
-                )),
+                (None, MpcPlannerMode::Inline) => {
+                    // On the simulated clock a wall-clock time limit would
+                    // make the run depend on the machine: the iteration
+                    // limit alone bounds the solve.
+                    let inline = MpcConfig {
+                        time_limit_s: f64::INFINITY,
+                        ..cfg.clone()
+                    };
+                    PlanSource::Inline(InlinePlanner::new(
+                        Box::new(planner_for(model, &inline)?),
+                        cfg.ticks_per_plan(lqr.loop_rate_hz),
+                    ))
+                }
                 (None, MpcPlannerMode::Thread) => {
                     let planner = planner_for(model, cfg)?;
                     let (thread, link) = MpcThread::start(

@@ -164,6 +164,13 @@ impl MpcConfig {
     /// must not exceed).
     pub fn validate(&self, loop_rate_hz: f64) -> Result<(), MpcConfigError> {
         let s = self.settings()?;
+        if !(self.time_limit_s.is_finite() && self.time_limit_s > 0.0) {
+            return Err(MpcConfigError {
+                field: "time_limit_s",
+                value: self.time_limit_s,
+                rule: "must be positive and finite",
+            });
+        }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= loop_rate_hz) {
             return Err(MpcConfigError {
                 field: "rate_hz",
