@@ -328,6 +328,14 @@ impl MpcTracker {
         self.plan.as_ref()
     }
 
+    /// The planner thread's figures, when this tracker owns the thread.
+    pub fn thread_counts(&self) -> Option<super::mpc_thread::MpcThreadCounts> {
+        match &self.source {
+            PlanSource::Thread(_, Some(thread)) => Some(thread.counts()),
+            _ => None,
+        }
+    }
+
     /// Whether the last tick tracked a plan (not the fallback).
     pub fn is_tracking(&self) -> bool {
         self.tracking
