@@ -32,6 +32,9 @@ pub struct Config {
     /// `[reference]`: the reference generator's limits.
     #[serde(default)]
     pub reference: ReferenceConfig,
+    /// `[mpc]`: the model-predictive position controller (`--controller mpc`).
+    #[serde(default)]
+    pub mpc: crate::runtime::mpc::MpcConfig,
     /// `[serial]`: the robot's serial links (`bbr run`), as `bbr_io::IoConfig`
     /// (`[serial.imu]`, `[serial.motors]`); absent in simulation.
     #[serde(default)]
@@ -141,6 +144,14 @@ pub enum LoadError {
         /// The field and the rule.
         error: crate::design::lqr::LqrConfigError,
     },
+    /// A value of the `[mpc]` section breaks a rule.
+    #[error("{origin}: {error}")]
+    InvalidMpc {
+        /// The file.
+        origin: String,
+        /// The field and the rule.
+        error: crate::runtime::mpc::MpcConfigError,
+    },
     /// A value of the `[serial]` section breaks a rule.
     #[error("{origin}: serial.{error}")]
     InvalidSerial {
@@ -221,6 +232,13 @@ impl Config {
                 origin: origin.to_string(),
                 error,
             })?;
+        config
+            .mpc
+            .validate(config.lqr.loop_rate_hz)
+            .map_err(|error| LoadError::InvalidMpc {
+                origin: origin.to_string(),
+                error,
+            })?;
         Ok(config)
     }
 
@@ -263,5 +281,40 @@ mod tests {
         assert_eq!(c.robot, RobotConfig::thesis());
         assert_eq!(c.model, ModelConfig::default());
         assert_eq!(c.lqr, LqrConfig::default());
+        assert_eq!(c.mpc, crate::runtime::mpc::MpcConfig::default());
+    }
+
+    #[test]
+    fn mpc_errors_name_the_field() {
+        for (from, to, field) in [
+            (
+                "horizon_steps = 50",
+                "horizon_steps = 65",
+                "mpc.horizon_steps",
+            ),
+            (
+                "rate_hz = 50.0",
+                "rate_hz = 50.0\nrate_typo = 1.0",
+                "rate_typo",
+            ),
+            (
+                "tilt_margin_deg = 0.5",
+                "tilt_margin_deg = 20.0",
+                "mpc.tilt_margin_deg",
+            ),
+            (
+                "horizon_steps = 50",
+                "horizon_steps = 5",
+                "mpc.max_plan_age_s",
+            ),
+            ("step_s = 0.02", "step_s = -0.02", "mpc.step_s"),
+        ] {
+            let text = EMBEDDED_CONFIG.replace(from, to);
+            assert_ne!(text, EMBEDDED_CONFIG, "{from}");
+            let e = Config::from_toml(&text, "robot.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{to}: {e}");
+        }
     }
 }

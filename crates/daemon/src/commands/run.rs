@@ -17,7 +17,7 @@ use super::model::ModelArgs;
 use crate::config::{EMBEDDED_CONFIG, EMBEDDED_NAME};
 use crate::daemon_config::RealtimeSection;
 use crate::design::gains_file::{load_gains, params_hash};
-use crate::runtime::assemble::{LoopChoices, build_law, build_loop};
+use crate::runtime::assemble::{LoopChoices, MpcPlannerMode, build_law, build_loop};
 use crate::runtime::control_loop::{ControllerKind, Law};
 use crate::runtime::daemon_loop::{LoopEnd, RecordSink};
 use crate::runtime::estimator::EstimatorKind;
@@ -63,6 +63,9 @@ pub enum RunController {
     Lqr,
     /// The SISO cascade.
     Siso,
+    /// The model-predictive position controller (`[mpc]`; the planner on
+    /// its own thread), tracked by the LQR.
+    Mpc,
 }
 
 /// The estimator on the command line.
@@ -499,6 +502,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
     let controller = match args.controller {
         Some(RunController::Lqr) => ControllerKind::Lqr,
         Some(RunController::Siso) => ControllerKind::Siso,
+        Some(RunController::Mpc) => ControllerKind::Mpc,
         None => c.kind,
     };
     let estimator = match args.estimator {
@@ -530,6 +534,9 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         flip_lqr_sign: false,
         lqr_feedforward: c.lqr_feedforward,
         allocation: c.allocation_method(),
+        mpc: loaded.config.mpc.clone(),
+        // In real time the planner has its own thread.
+        mpc_planner: MpcPlannerMode::Thread,
     })
 }
 

@@ -3,6 +3,8 @@
 
 use super::control_loop::{ControlLoop, ControllerKind, Law};
 use super::estimator::{Estimator, EstimatorKind, EstimatorSetup};
+use super::mpc::{InlinePlanner, MpcConfig, MpcTracker, PlanSource, planner_for};
+use super::mpc_thread::{MpcThread, MpcThreadSettings};
 use crate::design::lqr::{LqrConfig, design as design_lqr};
 use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
 use bbr_core::estimate::BallAxisModel;
@@ -37,6 +39,21 @@ pub struct LoopChoices {
     /// How wheel torques beyond the motors' limit are handled (default:
     /// each wheel clipped on its own).
     pub allocation: AllocationMethod,
+    /// The MPC's settings (the `[mpc]` section), for `ControllerKind::Mpc`.
+    pub mpc: MpcConfig,
+    /// Where the MPC's planner runs.
+    pub mpc_planner: MpcPlannerMode,
+}
+
+/// Where the MPC's planner runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MpcPlannerMode {
+    /// On its own thread at `mpc.rate_hz` (the robot).
+    #[default]
+    Thread,
+    /// In the loop's thread every `loop_rate / mpc.rate_hz` ticks, on the
+    /// loop's clock (`bbr sim`: deterministic).
+    Inline,
 }
 
 impl Default for LoopChoices {
@@ -50,6 +67,8 @@ impl Default for LoopChoices {
             flip_lqr_sign: false,
             lqr_feedforward: true,
             allocation: AllocationMethod::Clip,
+            mpc: MpcConfig::default(),
+            mpc_planner: MpcPlannerMode::Thread,
         }
     }
 }
@@ -94,37 +113,46 @@ pub fn lqr_feedforward(model: &BallBot) -> anyhow::Result<bbr_core::control::Lqr
     })
 }
 
-/// Builds the control law `kind` for `model` (designed on it), with the
-/// choices' LQR gains, sign and feedforward.
+/// The LQR of `choices` for `model` at the loop rate of `lqr`: the gains
+/// file's or designed, its sign flipped and its feedforward on as `choices`
+/// say.
+fn lqr_law(model: &BallBot, lqr: &LqrConfig, choices: &LoopChoices) -> anyhow::Result<LqrLaw> {
+    let p = model.params();
+    let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let k = match choices.lqr_gains {
+        Some(k) => k,
+        None => design_lqr(model, lqr)?.k_discrete,
+    };
+    let k = if choices.flip_lqr_sign { -k } else { k };
+    let law = LqrLaw::from_wheel_gain(&k, &m)
+        .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
+    Ok(if choices.lqr_feedforward {
+        law.with_feedforward(lqr_feedforward(model)?)
+    } else {
+        law
+    })
+}
+
+/// Builds the control law `kind` (LQR, SISO or none) for `model`, with the
+/// choices' LQR gains, sign and feedforward: what a controller switch at
+/// run time (and its replay) puts in place. The MPC needs its planner:
+/// [`build_mpc_loop`].
 pub fn build_law(
     model: &BallBot,
     lqr: &LqrConfig,
     choices: &LoopChoices,
     kind: ControllerKind,
 ) -> anyhow::Result<Law> {
-    let p = model.params();
-    let dt_s = 1.0 / lqr.loop_rate_hz;
-    let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
     Ok(match kind {
         ControllerKind::None => Law::None,
-        ControllerKind::Lqr => {
-            let k = match choices.lqr_gains {
-                Some(k) => k,
-                None => design_lqr(model, lqr)?.k_discrete,
-            };
-            let k = if choices.flip_lqr_sign { -k } else { k };
-            let law = LqrLaw::from_wheel_gain(&k, &m)
-                .ok_or_else(|| anyhow::anyhow!("the decoupling matrix is singular"))?;
-            Law::Lqr(if choices.lqr_feedforward {
-                law.with_feedforward(lqr_feedforward(model)?)
-            } else {
-                law
-            })
-        }
+        ControllerKind::Lqr => Law::Lqr(lqr_law(model, lqr, choices)?),
         ControllerKind::Siso => {
             let plants = crate::design::check::siso_plants(model)?;
             let design = design_siso(&plants, &siso_spec_for(&plants))?;
-            Law::Siso(Box::new(SisoLaw::new(&design, dt_s)?))
+            Law::Siso(Box::new(SisoLaw::new(&design, 1.0 / lqr.loop_rate_hz)?))
+        }
+        ControllerKind::Mpc => {
+            anyhow::bail!("the MPC is built with its planner (build_mpc_loop), not on its own")
         }
     })
 }
@@ -136,10 +164,76 @@ pub fn build_loop(
     choices: &LoopChoices,
     profile: &SensorProfile,
 ) -> anyhow::Result<ControlLoop> {
+    build_loop_with(model, lqr, choices, profile, None)
+}
+
+/// Builds an MPC loop (whatever `choices.controller` says) whose plans come
+/// from `source` (for example an [`MpcThread`] started by the caller on a
+/// planner of its own).
+pub fn build_mpc_loop(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+    source: PlanSource,
+) -> anyhow::Result<ControlLoop> {
+    let choices = LoopChoices {
+        controller: ControllerKind::Mpc,
+        ..choices.clone()
+    };
+    build_loop_with(model, lqr, &choices, profile, Some(source))
+}
+
+fn build_loop_with(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    choices: &LoopChoices,
+    profile: &SensorProfile,
+    mpc_source: Option<PlanSource>,
+) -> anyhow::Result<ControlLoop> {
     let p = model.params();
     let dt_s = 1.0 / lqr.loop_rate_hz;
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
-    let law = build_law(model, lqr, choices, choices.controller)?;
+    let lqr_law = || lqr_law(model, lqr, choices);
+    let law = match choices.controller {
+        ControllerKind::Mpc => {
+            let cfg = &choices.mpc;
+            cfg.validate(lqr.loop_rate_hz)?;
+            let source = match (mpc_source, choices.mpc_planner) {
+                (Some(source), _) => source,
+                (None, MpcPlannerMode::Inline) => {
+                    // On the simulated clock a wall-clock time limit would
+                    // make the run depend on the machine: the iteration
+                    // limit alone bounds the solve.
+                    let inline = MpcConfig {
+                        time_limit_s: f64::INFINITY,
+                        ..cfg.clone()
+                    };
+                    PlanSource::Inline(InlinePlanner::new(
+                        Box::new(planner_for(model, &inline)?),
+                        cfg.ticks_per_plan(lqr.loop_rate_hz),
+                    ))
+                }
+                (None, MpcPlannerMode::Thread) => {
+                    let planner = planner_for(model, cfg)?;
+                    let (thread, link) = MpcThread::start(
+                        planner,
+                        MpcThreadSettings {
+                            rate_hz: cfg.rate_hz,
+                        },
+                    )?;
+                    PlanSource::Thread(link, Some(thread))
+                }
+            };
+            Law::Mpc(Box::new(MpcTracker::new(
+                lqr_law()?,
+                source,
+                cfg.max_plan_age_s,
+                cfg.horizon_steps,
+            )))
+        }
+        kind => build_law(model, lqr, choices, kind)?,
+    };
     let lin = LinearModel::upright(model)?;
     let bm = lin.b * m;
     let vib_var: f64 = profile

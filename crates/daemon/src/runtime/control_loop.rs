@@ -1,12 +1,16 @@
 //! One tick of the robot's control loop: estimate, control, filter,
 //! allocate, saturate. The same type runs in `bbr sim` (simulated clock) and
-//! on the robot; it allocates nothing per tick.
+//! on the robot; it allocates nothing per tick (but for the MPC's planner
+//! when it is stepped inline, as `bbr sim` does; on the robot it has its own
+//! thread, see `mpc_thread`).
 
 use super::estimator::Estimator;
 use super::frame::SensorFrame;
+use super::mpc::{MpcCounters, MpcTracker};
 use bbr_core::control::allocate::Allocated;
 use bbr_core::control::{Allocation, ControlLaw, LqrLaw, Reference, SisoLaw, StateVector};
 use bbr_core::filter::Fir;
+use bbr_core::mpc::ReferencePreview;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +23,8 @@ pub enum ControllerKind {
     Lqr,
     /// The SISO cascade (Sec. 4.4).
     Siso,
+    /// The model-predictive position controller (issue 9), tracked by the LQR.
+    Mpc,
     /// No control: zero torque (the robot falls).
     None,
 }
@@ -29,6 +35,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Lqr => "lqr",
             ControllerKind::Siso => "siso",
+            ControllerKind::Mpc => "mpc",
             ControllerKind::None => "none",
         }
     }
@@ -41,27 +48,10 @@ pub enum Law {
     Lqr(LqrLaw),
     /// The SISO cascade.
     Siso(Box<SisoLaw>),
+    /// The MPC's plan tracked by the LQR.
+    Mpc(Box<MpcTracker>),
     /// Zero torque.
     None,
-}
-
-impl Clone for Law {
-    fn clone(&self) -> Self {
-        match self {
-            Law::Lqr(l) => Law::Lqr(*l),
-            Law::Siso(l) => Law::Siso(l.clone()),
-            Law::None => Law::None,
-        }
-    }
-
-    /// In place, without an allocation when both are the same controller
-    /// (the daemon's reset runs in the tick).
-    fn clone_from(&mut self, source: &Self) {
-        match (self, source) {
-            (Law::Siso(a), Law::Siso(b)) => a.clone_from(b),
-            (this, source) => *this = source.clone(),
-        }
-    }
 }
 
 impl Law {
@@ -70,14 +60,38 @@ impl Law {
         match self {
             Law::Lqr(_) => ControllerKind::Lqr,
             Law::Siso(_) => ControllerKind::Siso,
+            Law::Mpc(_) => ControllerKind::Mpc,
             Law::None => ControllerKind::None,
         }
     }
 
-    fn update(&mut self, x: &StateVector, r: &Reference) -> Vector3<f64> {
+    /// A copy of the law as it is (none for the MPC, whose planner is a
+    /// solver or a thread).
+    pub fn try_clone(&self) -> Option<Law> {
+        match self {
+            Law::Lqr(l) => Some(Law::Lqr(*l)),
+            Law::Siso(l) => Some(Law::Siso(l.clone())),
+            Law::Mpc(_) => None,
+            Law::None => Some(Law::None),
+        }
+    }
+
+    /// Sets the law's state to `source`'s, in place and without an
+    /// allocation, when both are the same heap-free controller (the
+    /// daemon's reset runs in the tick); otherwise nothing changes.
+    pub fn reset_to(&mut self, source: &Law) {
+        match (self, source) {
+            (Law::Lqr(a), Law::Lqr(b)) => *a = *b,
+            (Law::Siso(a), Law::Siso(b)) => a.clone_from(b),
+            _ => {}
+        }
+    }
+
+    fn update(&mut self, x: &StateVector, r: &Reference, tau_ff_nm: [f64; 2]) -> Vector3<f64> {
         match self {
             Law::Lqr(l) => l.update(x, r),
             Law::Siso(l) => l.update(x, r),
+            Law::Mpc(m) => m.control(x, r, tau_ff_nm),
             Law::None => Vector3::zeros(),
         }
     }
@@ -109,8 +123,14 @@ pub fn to_heading_frame(v: &StateVector, yaw_rad: f64) -> StateVector {
     out
 }
 
+/// The estimator's and the torque filter's state, as the loop was built.
+#[derive(Clone, Copy)]
+pub struct LoopFilters {
+    estimator: Estimator,
+    torque_filter: Option<Fir<Vector3<f64>, 5>>,
+}
+
 /// The control loop.
-#[derive(Clone)]
 pub struct ControlLoop {
     estimator: Estimator,
     law: Law,
@@ -139,13 +159,6 @@ impl ControlLoop {
         }
     }
 
-    /// Replaces the control law in place (a controller switch at run time),
-    /// keeping the estimator, the torque filter and the allocation; returns
-    /// the law that ran until now.
-    pub fn replace_law(&mut self, law: Law) -> Law {
-        std::mem::replace(&mut self.law, law)
-    }
-
     /// Ticks run so far.
     pub fn ticks(&self) -> u64 {
         self.ticks
@@ -161,6 +174,30 @@ impl ControlLoop {
         self.law.kind()
     }
 
+    /// The estimator's and the torque filter's state (heap-free: for a
+    /// reset).
+    pub fn filters(&self) -> LoopFilters {
+        LoopFilters {
+            estimator: self.estimator,
+            torque_filter: self.torque_filter,
+        }
+    }
+
+    /// Restores the estimator and the torque filter to `pristine` and
+    /// forgets the last torque: the daemon's reset, after which a NaN that
+    /// poisoned a filter is gone. Allocates nothing.
+    pub fn reset_filters(&mut self, pristine: &LoopFilters) {
+        self.estimator = pristine.estimator;
+        self.torque_filter = pristine.torque_filter;
+        self.last_tau_virtual_nm = Vector3::zeros();
+    }
+
+    /// Restores the law in use to `pristine` (of the same controller;
+    /// otherwise nothing changes). Allocates nothing.
+    pub fn reset_law_to(&mut self, pristine: &Law) {
+        self.law.reset_to(pristine);
+    }
+
     /// Scales the virtual torques of the last tick, which the estimator
     /// takes as its model input at the next, by `factor`: the daemon's
     /// safety state machine passes only this share of them (0 unless
@@ -170,36 +207,63 @@ impl ControlLoop {
         self.last_tau_virtual_nm *= factor;
     }
 
-    /// Restores the estimator, the torque filter and the law (when `pristine`
-    /// runs the same controller) to `pristine`'s state: the daemon's reset,
-    /// after which a NaN that poisoned a filter is gone. Allocates nothing.
-    pub fn reset_from(&mut self, pristine: &ControlLoop) {
-        self.estimator = pristine.estimator;
-        self.torque_filter = pristine.torque_filter;
-        self.last_tau_virtual_nm = Vector3::zeros();
-        if self.law.kind() == pristine.law.kind() {
-            self.law.clone_from(&pristine.law);
+    /// Replaces the control law in place (a controller switch at run time),
+    /// keeping the estimator, the torque filter and the allocation; returns
+    /// the law that ran until now.
+    pub fn replace_law(&mut self, law: Law) -> Law {
+        std::mem::replace(&mut self.law, law)
+    }
+
+    /// The MPC's counters, when the MPC runs.
+    pub fn mpc_counters(&self) -> Option<MpcCounters> {
+        match &self.law {
+            Law::Mpc(m) => Some(m.counters()),
+            _ => None,
         }
     }
 
-    /// Restores the law to `pristine` (of the same controller; otherwise
-    /// nothing changes). Allocates nothing.
-    pub fn reset_law_from(&mut self, pristine: &Law) {
-        if self.law.kind() == pristine.kind() {
-            self.law.clone_from(pristine);
+    /// The MPC's tracker, when the MPC runs.
+    pub fn mpc(&self) -> Option<&MpcTracker> {
+        match &self.law {
+            Law::Mpc(m) => Some(m),
+            _ => None,
         }
     }
 
     /// One tick. `measurement_offset` is added to the estimate before the
-    /// controller sees it (the roll disturbance of Sec. 4.3.4).
+    /// controller sees it (the roll disturbance of Sec. 4.3.4). The MPC sees
+    /// `reference` held over its horizon (see [`Self::tick_previewed`]).
     pub fn tick(
         &mut self,
         frame: &SensorFrame,
         reference: &Reference,
         measurement_offset: &StateVector,
     ) -> TickOutput {
+        self.tick_previewed(frame, reference, None, measurement_offset)
+    }
+
+    /// One tick with the reference over the MPC's horizon (sample k at the
+    /// frame's time + (k + 1) MPC steps); other laws ignore it.
+    pub fn tick_previewed(
+        &mut self,
+        frame: &SensorFrame,
+        reference: &Reference,
+        preview: Option<&ReferencePreview>,
+        measurement_offset: &StateVector,
+    ) -> TickOutput {
         self.ticks += 1;
         let estimate = self.estimator.update(frame, &self.last_tau_virtual_nm) + measurement_offset;
+        // The MPC plans in the world frame; its plan at this instant is the
+        // reference the LQR tracks, its torques are fed forward.
+        let (planned, tau_ff_nm) = match &mut self.law {
+            Law::Mpc(m) => {
+                let t_s = frame.t_ns as f64 * 1e-9;
+                m.exchange(t_s, &estimate, reference, preview);
+                m.reference_at(t_s, reference)
+            }
+            _ => (*reference, [0.0; 2]),
+        };
+        let reference = &planned;
         // The laws were designed at ψz = 0: the wheels push along the body's
         // heading, so positions, velocities and accelerations are seen in
         // the heading frame (the tilt angles already are).
@@ -211,7 +275,7 @@ impl ControlLoop {
         reference_h.accel_m_s2 = [c * ax + s * ay, -s * ax + c * ay];
         let raw = self
             .law
-            .update(&to_heading_frame(&estimate, yaw), &reference_h);
+            .update(&to_heading_frame(&estimate, yaw), &reference_h, tau_ff_nm);
         let tau = match &mut self.torque_filter {
             Some(f) => f.step(raw),
             None => raw,

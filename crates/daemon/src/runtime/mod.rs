@@ -12,6 +12,8 @@ pub mod link;
 pub mod log;
 pub mod loop_record;
 pub mod loop_thread;
+pub mod mpc;
+pub mod mpc_thread;
 pub mod pacer;
 pub mod reference_plan;
 pub mod replay;

@@ -101,8 +101,8 @@ pub struct Replayer {
     lqr: LqrConfig,
     choices: LoopChoices,
     control: ControlLoop,
-    /// The loop as built: what the daemon's reset restores.
-    pristine: ControlLoop,
+    /// The filters as built: what the daemon's reset restores.
+    pristine: super::control_loop::LoopFilters,
     controller: ControllerKind,
     /// The mode after the tick before (a reset shows as fault → not fault).
     last_mode: Option<super::safety::Mode>,
@@ -139,6 +139,14 @@ fn same(logged: f64, replayed: f64) -> bool {
 impl Replayer {
     /// The loop of `header`, named `origin` in errors.
     pub fn new(header: &LogHeader, origin: &str) -> Result<Self, ReplayError> {
+        if header.choices.controller == ControllerKind::Mpc {
+            return Err(ReplayError::Build {
+                path: origin.to_string(),
+                message: "an MPC run: its plans came from a solver thread in real time, \
+                          which a replay cannot reproduce"
+                    .into(),
+            });
+        }
         let config =
             Config::from_toml(&header.config_toml, &header.config_origin).map_err(|e| {
                 ReplayError::Config {
@@ -171,7 +179,7 @@ impl Replayer {
             model,
             lqr: config.lqr,
             choices: header.choices.clone(),
-            pristine: control.clone(),
+            pristine: control.filters(),
             control,
             last_mode: None,
             controller: header.choices.controller,
@@ -223,7 +231,7 @@ impl Replayer {
         let reset = self.last_mode == Some(super::safety::Mode::Fault)
             && rec.mode != super::safety::Mode::Fault;
         if reset {
-            self.control.reset_from(&self.pristine);
+            self.control.reset_filters(&self.pristine);
             let current = self.controller;
             self.switch_controller(current)?;
         }

@@ -5,7 +5,7 @@
 //! link status and timing, so it runs the same on the simulated clock and
 //! on the robot, and allocates nothing.
 
-use super::control_loop::{ControlLoop, ControllerKind, Law};
+use super::control_loop::{ControlLoop, ControllerKind, Law, LoopFilters};
 use super::frame::SensorFrame;
 use super::loop_record::{LinkStatus, LoopRecord, TickTiming};
 use super::reference_plan::{MAX_WAYPOINTS, ReferencePlan};
@@ -54,9 +54,10 @@ pub enum Verdict {
 }
 
 /// The controllers a daemon can switch between.
-const KINDS: [ControllerKind; 3] = [
+const KINDS: [ControllerKind; 4] = [
     ControllerKind::Lqr,
     ControllerKind::Siso,
+    ControllerKind::Mpc,
     ControllerKind::None,
 ];
 
@@ -74,8 +75,8 @@ pub fn tilt_rad(estimate: &StateVector) -> f64 {
 /// The supervised loop.
 pub struct Supervisor {
     control: ControlLoop,
-    /// The loop as built, for a reset.
-    pristine: ControlLoop,
+    /// The filters as built, for a reset.
+    pristine: LoopFilters,
     spare_laws: [Option<Law>; KINDS.len()],
     /// Every law as built, for a reset.
     pristine_laws: [Option<Law>; KINDS.len()],
@@ -103,12 +104,15 @@ impl Supervisor {
                 }
             }
         }
-        let mut pristine_laws = spare.clone();
+        let mut pristine_laws: [Option<Law>; KINDS.len()] = Default::default();
+        for (p, s) in pristine_laws.iter_mut().zip(&spare) {
+            *p = s.as_ref().and_then(Law::try_clone);
+        }
         if let Some(i) = slot(control.controller()) {
-            pristine_laws[i] = Some(control.law().clone());
+            pristine_laws[i] = control.law().try_clone();
         }
         Self {
-            pristine: control.clone(),
+            pristine: control.filters(),
             control,
             spare_laws: spare,
             pristine_laws,
@@ -158,15 +162,15 @@ impl Supervisor {
                 let verdict = request(self, Request::Reset);
                 if verdict == Verdict::Accepted {
                     // A NaN may have poisoned a filter: start them afresh.
-                    self.control.reset_from(&self.pristine);
+                    self.control.reset_filters(&self.pristine);
                     if let Some(p) =
                         slot(self.control.controller()).and_then(|i| self.pristine_laws[i].as_ref())
                     {
-                        self.control.reset_law_from(p);
+                        self.control.reset_law_to(p);
                     }
                     for (spare, pristine) in self.spare_laws.iter_mut().zip(&self.pristine_laws) {
                         if let (Some(s), Some(p)) = (spare.as_mut(), pristine.as_ref()) {
-                            s.clone_from(p);
+                            s.reset_to(p);
                         }
                     }
                 }
@@ -205,7 +209,7 @@ impl Supervisor {
                         // A law comes in as built, not with the state it
                         // had when it was last switched out.
                         if let Some(p) = &self.pristine_laws[i] {
-                            law.clone_from(p);
+                            law.reset_to(p);
                         }
                         let old = self.control.replace_law(law);
                         if let Some(j) = slot(old.kind()) {

@@ -141,6 +141,9 @@ impl ChoicesJson {
             flip_lqr_sign: self.flip_lqr_sign,
             lqr_feedforward: self.lqr_feedforward,
             allocation,
+            // The MPC's plans depend on its thread's timing: its runs are
+            // not replayed (replay refuses them).
+            ..LoopChoices::default()
         })
     }
 }
@@ -297,6 +300,7 @@ mod tests {
                 allocation: AllocationMethod::Qp {
                     yaw_weight: 1.0 / 3.0,
                 },
+                ..LoopChoices::default()
             },
         ] {
             let h = header(choices);
