@@ -134,8 +134,13 @@ impl Trajectory {
     }
 }
 
-/// A command to the loop, checked.
+/// A command to the loop, checked. Fixed-size and `Copy` (about 530 bytes)
+/// so that it crosses lock-free queues to the loop without allocating.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "boxing the trajectory would allocate on the way to the loop"
+)]
 pub enum Command {
     /// Idle or stopped → armed.
     Arm,

@@ -30,11 +30,20 @@
 //!
 //! # Real-time use
 //!
-//! Ports are not `Send`: create each on the thread that uses it.
-//! [`TelemetryPublisher::publish`] allocates nothing and does not block in
-//! steady state; the tick in which a subscriber connects or disconnects
-//! does extra work (the publisher maps or unmaps the subscriber's
-//! connection, which allocates): see `tests/publish_no_alloc.rs`.
+//! Ports are not `Send`: create each on the thread that uses it. None of
+//! the calls waits (except [`PendingReply::wait_response`]) or takes a lock
+//! (iceoryx2's single-threaded `ipc::Service`), but they are not all
+//! allocation-free (measured in `tests/publish_no_alloc.rs`):
+//!
+//! - [`TelemetryPublisher::publish`] allocates and frees one small `Rc` per
+//!   sample (iceoryx2 0.10's loan), and the publish after a subscriber
+//!   joins makes some twenty allocator calls and maps its connection (system
+//!   calls). The daemon's loop therefore does not publish itself: it hands
+//!   samples to a publishing thread through a lock-free queue.
+//! - [`CommandServer::receive`] allocates nothing when no request is
+//!   pending; receiving a request and answering it allocate (once each).
+//! - Samples and answers are copied out, so holding one holds no
+//!   shared-memory chunk.
 
 pub mod codes;
 pub mod command;

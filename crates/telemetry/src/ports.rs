@@ -196,9 +196,9 @@ fn checked_service(
 
 /// The daemon's end of the telemetry service: publishes one sample a tick.
 ///
-/// Created at start-up (allocates); [`TelemetryPublisher::publish`] then
-/// allocates nothing, takes no lock and never waits for a subscriber, as
-/// long as no subscriber connects or disconnects (see the crate docs).
+/// [`TelemetryPublisher::publish`] takes no lock and never waits for a
+/// subscriber, but allocates (see the crate docs): a real-time loop should
+/// publish through a thread of its own.
 #[derive(Debug)]
 pub struct TelemetryPublisher {
     // Declared first so that it is dropped before its service and node.
@@ -249,8 +249,8 @@ impl TelemetryPublisher {
     }
 
     /// Publishes a copy of `sample` to every subscriber (loan a chunk of
-    /// shared memory, write, send). Non-blocking; allocation-free in steady
-    /// state.
+    /// shared memory, write, send). Non-blocking; one small allocation and
+    /// free per call (iceoryx2's), more when a subscriber has just joined.
     ///
     /// # Errors
     /// No chunk to loan, or delivery failed.
