@@ -71,7 +71,7 @@ impl TryFrom<u8> for CommandKind {
 pub enum InvalidCommand {
     /// A code byte (`kind`, `controller`) is not valid.
     #[error("invalid command: {0}")]
-    Code(#[from] UnknownCode),
+    Code(UnknownCode),
     /// A `controller` command names no controller.
     #[error("invalid command: field controller: a controller command must name lqr, siso or mpc")]
     NoController,
@@ -92,6 +92,12 @@ pub enum InvalidCommand {
         /// The field (`x_m`, `y_m`, `points_m`).
         field: &'static str,
     },
+}
+
+impl From<UnknownCode> for InvalidCommand {
+    fn from(e: UnknownCode) -> Self {
+        InvalidCommand::Code(e)
+    }
 }
 
 /// Up to [`MAX_TRAJECTORY_POINTS`] waypoints of the ball \[m\], in order,

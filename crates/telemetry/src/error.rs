@@ -1,6 +1,11 @@
 //! The errors of the shared-memory ports, one type per operation, each
 //! naming its service. The service name is an `Arc<str>` made at creation,
 //! so that building an error on the loop's path does not allocate.
+//!
+//! Following the usual convention, an error's message does not repeat its
+//! source's: print the chain (`{:#}` of an `anyhow::Error`) to see both.
+//! The innermost messages are iceoryx2's (e.g.
+//! `RequestResponseOpenError::DoesNotExist`).
 
 use std::sync::Arc;
 
@@ -33,42 +38,42 @@ pub struct InvalidInstance {
 #[derive(Debug, thiserror::Error)]
 pub enum CreateFailure {
     /// The instance name is not valid.
-    #[error(transparent)]
-    Instance(#[from] InvalidInstance),
+    #[error("{0}")]
+    Instance(InvalidInstance),
     /// iceoryx2 refused the service name.
     #[error("invalid service name: {0}")]
-    ServiceName(#[from] ServiceNameError),
+    ServiceName(ServiceNameError),
     /// The node could not be created.
     #[error("node: {0}")]
-    Node(#[from] NodeCreationFailure),
+    Node(NodeCreationFailure),
     /// The publish-subscribe service could not be opened or created.
     #[error("publish-subscribe service: {0}")]
-    PublishSubscribe(#[from] PublishSubscribeOpenOrCreateError),
+    PublishSubscribe(PublishSubscribeOpenOrCreateError),
     /// The publisher could not be created (a second daemon on the same
     /// instance, or the stale publisher of a crashed one).
     #[error("publisher: {0}")]
-    Publisher(#[from] PublisherCreateError),
+    Publisher(PublisherCreateError),
     /// The subscriber could not be created.
     #[error("subscriber: {0}")]
-    Subscriber(#[from] SubscriberCreateError),
+    Subscriber(SubscriberCreateError),
     /// The request-response service could not be opened or created.
     #[error("request-response service: {0}")]
-    RequestResponse(#[from] RequestResponseOpenOrCreateError),
+    RequestResponse(RequestResponseOpenOrCreateError),
     /// The request-response service does not exist (no daemon) or could not be opened.
     #[error("request-response service: {0}")]
-    RequestResponseOpen(#[from] RequestResponseOpenError),
+    RequestResponseOpen(RequestResponseOpenError),
     /// The server could not be created (a second daemon on the same
     /// instance, or the stale server of a crashed one).
     #[error("server: {0}")]
-    Server(#[from] ServerCreateError),
+    Server(ServerCreateError),
     /// The client could not be created.
     #[error("client: {0}")]
-    Client(#[from] ClientCreateError),
+    Client(ClientCreateError),
 }
 
 /// A port of a service could not be created.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot set up {role} on service {service}: {source}")]
+#[error("cannot set up {role} on service {service}")]
 pub struct CreateError {
     /// The service.
     pub service: Arc<str>,
@@ -79,20 +84,31 @@ pub struct CreateError {
     pub source: CreateFailure,
 }
 
+impl CreateError {
+    /// Whether the service does not exist (for a client: no daemon has
+    /// created it, so none is running on that instance).
+    pub fn is_missing_service(&self) -> bool {
+        matches!(
+            self.source,
+            CreateFailure::RequestResponseOpen(RequestResponseOpenError::DoesNotExist)
+        )
+    }
+}
+
 /// Why a sample could not be published.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum PublishFailure {
     /// No shared-memory chunk to write into.
     #[error("loan: {0}")]
-    Loan(#[from] LoanError),
+    Loan(LoanError),
     /// The chunk could not be delivered.
     #[error("send: {0}")]
-    Send(#[from] SendError),
+    Send(SendError),
 }
 
 /// A telemetry sample could not be published.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot publish on service {service}: {source}")]
+#[error("cannot publish on service {service}")]
 pub struct PublishError {
     /// The service.
     pub service: Arc<str>,
@@ -103,7 +119,7 @@ pub struct PublishError {
 
 /// A sample or a request could not be received.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot receive on service {service}: {source}")]
+#[error("cannot receive on service {service}")]
 pub struct ReceiveError {
     /// The service.
     pub service: Arc<str>,
@@ -114,7 +130,7 @@ pub struct ReceiveError {
 
 /// A response could not be sent.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("cannot answer on service {service}: {source}")]
+#[error("cannot answer on service {service}")]
 pub struct RespondError {
     /// The service.
     pub service: Arc<str>,
@@ -130,7 +146,7 @@ pub enum CommandError {
     #[error(transparent)]
     Invalid(#[from] InvalidCommand),
     /// The request could not be sent.
-    #[error("cannot send the command on service {service}: {source}")]
+    #[error("cannot send the command on service {service}")]
     Send {
         /// The service.
         service: Arc<str>,
@@ -166,4 +182,40 @@ pub enum CommandError {
 /// The iceoryx2 nodes could not be listed to look for stale resources.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error("cannot list the iceoryx2 nodes: {0}")]
-pub struct CleanupError(#[from] pub NodeListFailure);
+pub struct CleanupError(pub NodeListFailure);
+
+impl From<NodeListFailure> for CleanupError {
+    fn from(e: NodeListFailure) -> Self {
+        CleanupError(e)
+    }
+}
+
+/// `From` for the variants of a leaf error enum (whose messages include the
+/// wrapped error, so it is not their `source`).
+macro_rules! leaf_from {
+    ($enum:ident { $($variant:ident($t:ty)),+ $(,)? }) => {$(
+        impl From<$t> for $enum {
+            fn from(e: $t) -> Self {
+                $enum::$variant(e)
+            }
+        }
+    )+};
+}
+
+leaf_from!(CreateFailure {
+    Instance(InvalidInstance),
+    ServiceName(ServiceNameError),
+    Node(NodeCreationFailure),
+    PublishSubscribe(PublishSubscribeOpenOrCreateError),
+    Publisher(PublisherCreateError),
+    Subscriber(SubscriberCreateError),
+    RequestResponse(RequestResponseOpenOrCreateError),
+    RequestResponseOpen(RequestResponseOpenError),
+    Server(ServerCreateError),
+    Client(ClientCreateError),
+});
+
+leaf_from!(PublishFailure {
+    Loan(LoanError),
+    Send(SendError),
+});

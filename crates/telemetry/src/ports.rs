@@ -503,7 +503,16 @@ impl CommandClient {
     /// The command is not valid, it could not be sent, or no server
     /// received it.
     pub fn send(&self, command: &Command) -> Result<PendingReply, CommandError> {
-        let request = CommandRequest::encode(command)?;
+        self.send_request(&CommandRequest::encode(command)?)
+    }
+
+    /// Sends a request as it is, unchecked (for tests of the server side,
+    /// and tools that build requests themselves).
+    ///
+    /// # Errors
+    /// It could not be sent, or no server received it.
+    pub fn send_request(&self, request: &CommandRequest) -> Result<PendingReply, CommandError> {
+        let request = *request;
         let send_error = |source| CommandError::Send {
             service: self.service.clone(),
             source,

@@ -155,6 +155,7 @@ fn invalid_commands_are_not_sent() {
 fn without_a_daemon_the_client_says_so() {
     let name = instance("nodaemon");
     let err = CommandClient::create(&name).expect_err("no service");
+    assert!(err.is_missing_service(), "{err}");
     assert!(
         matches!(err.source, CreateFailure::RequestResponseOpen(_)),
         "{err}"

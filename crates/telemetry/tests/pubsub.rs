@@ -86,7 +86,15 @@ fn a_second_publisher_on_the_same_instance_is_refused() {
 fn invalid_instance_names_are_refused() {
     for bad in ["", "a/b", "sp ace", &"x".repeat(65)] {
         let err = TelemetryPublisher::create(bad).expect_err(bad);
-        assert!(err.to_string().contains("invalid instance name"), "{err}");
+        assert!(
+            matches!(err.source, bbr_telemetry::CreateFailure::Instance(_)),
+            "{err}"
+        );
+        let inner = std::error::Error::source(&err).map(ToString::to_string);
+        assert!(
+            inner.is_some_and(|t| t.contains("invalid instance name")),
+            "{err}"
+        );
     }
 }
 

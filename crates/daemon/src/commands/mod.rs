@@ -1,11 +1,13 @@
 //! The command line: one module per command group.
 
 pub mod analyze;
+pub mod cmd;
 pub mod design;
 pub mod gains;
 pub mod model;
 pub mod run;
 pub mod sim;
+pub mod telemetry;
 pub mod virtual_robot;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +42,10 @@ pub enum Command {
     Run(Box<run::RunArgs>),
     /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
+    /// A running daemon's telemetry, live (iceoryx2 shared memory).
+    Telemetry(telemetry::TelemetryArgs),
+    /// Sends a command to a running daemon: arm, disarm, reset, goto, trajectory, controller.
+    Cmd(cmd::CmdArgs),
 }
 
 /// Runs a parsed command line.
@@ -52,5 +58,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(args) => sim::run(&args),
         Command::Run(args) => run::run(&args),
         Command::VirtualRobot(args) => virtual_robot::run(&args),
+        Command::Telemetry(args) => telemetry::run(&args),
+        Command::Cmd(args) => cmd::run(&args),
     }
 }

@@ -4,9 +4,11 @@
 
 pub mod assemble;
 pub mod clock;
+pub mod command_bridge;
 pub mod control_loop;
 pub mod estimator;
 pub mod frame;
 pub mod link;
 pub mod safety;
 pub mod serial_link;
+pub mod telemetry_port;

@@ -1,0 +1,191 @@
+//! Telemetry from the 200 Hz loop to other processes (`bbr telemetry`).
+//!
+//! iceoryx2 0.10's publish allocates (a small `Rc` per sample, and more in
+//! the publish after a subscriber joins: see `bbr-telemetry`'s
+//! `tests/publish_no_alloc.rs`), so the loop does not publish itself. It
+//! pushes each tick's [`TelemetrySample`] into a lock-free single-producer
+//! single-consumer queue ([`LoopTelemetry::push`]: a copy of 336 bytes, no
+//! allocation, no lock, no system call), and a best-effort thread that owns
+//! the [`TelemetryPublisher`] of `bbr/<instance>/telemetry` publishes what
+//! it finds there every [`POLL_PERIOD`].
+//!
+//! With [`QUEUE_LEN`] samples of room the thread can stall for 5 s at
+//! 200 Hz before the loop has to drop a sample (counted, never waited for).
+//! On stop, the thread publishes what is still queued before it ends.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use anyhow::{Context, Result, anyhow};
+use bbr_telemetry::{IpcConfig, TelemetryPublisher, TelemetrySample};
+
+/// How often the publishing thread empties the queue.
+pub const POLL_PERIOD: Duration = Duration::from_millis(1);
+
+/// Samples the queue holds (5.12 s at 200 Hz).
+pub const QUEUE_LEN: usize = 1024;
+
+/// The loop's end: allocation-free, lock-free, non-blocking.
+#[derive(Debug)]
+pub struct LoopTelemetry {
+    queue: rtrb::Producer<TelemetrySample>,
+    dropped: u64,
+}
+
+impl LoopTelemetry {
+    /// Queues a sample for publishing. Returns `false`, and counts it in
+    /// [`LoopTelemetry::dropped`], when the queue is full (the publishing
+    /// thread has stalled or ended).
+    pub fn push(&mut self, sample: &TelemetrySample) -> bool {
+        if self.queue.push(*sample).is_ok() {
+            true
+        } else {
+            self.dropped += 1;
+            false
+        }
+    }
+
+    /// Samples dropped because the queue was full, since the start.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+/// What the publishing thread did, returned by [`TelemetryPort::stop`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct TelemetryStats {
+    /// Samples published.
+    pub published: u64,
+    /// Samples that could not be published.
+    pub errors: u64,
+    /// The first error.
+    pub first_error: Option<String>,
+}
+
+/// The publishing thread: stops and joins it on [`TelemetryPort::stop`] or
+/// drop.
+#[derive(Debug)]
+pub struct TelemetryPort {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<TelemetryStats>>,
+    service: String,
+}
+
+impl TelemetryPort {
+    /// Starts publishing on `bbr/<instance>/telemetry` in iceoryx2's global
+    /// configuration. Returns once the publisher exists.
+    ///
+    /// # Errors
+    /// The publisher could not be created (another daemon on this instance,
+    /// or a crashed one's not yet removed: see
+    /// [`bbr_telemetry::remove_stale_resources`]), or the thread not started.
+    pub fn start(instance: &str) -> Result<(TelemetryPort, LoopTelemetry)> {
+        Self::start_with_config(instance, bbr_telemetry::global_config())
+    }
+
+    /// As [`TelemetryPort::start`], in the given iceoryx2 configuration.
+    ///
+    /// # Errors
+    /// As [`TelemetryPort::start`].
+    pub fn start_with_config(
+        instance: &str,
+        config: &IpcConfig,
+    ) -> Result<(TelemetryPort, LoopTelemetry)> {
+        let (tx, mut rx) = rtrb::RingBuffer::<TelemetrySample>::new(QUEUE_LEN);
+        let stop = Arc::new(AtomicBool::new(false));
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let instance = instance.to_owned();
+        let config = config.clone();
+        let thread_stop = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("bbr-telemetry".into())
+            .spawn(move || {
+                // The publisher is not `Send`: it is made here, on its thread.
+                let mut publisher = match TelemetryPublisher::create_with_config(&instance, &config)
+                {
+                    Ok(p) => {
+                        let _ = ready_tx.send(Ok(p.service().to_owned()));
+                        p
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return TelemetryStats::default();
+                    }
+                };
+                let mut stats = TelemetryStats::default();
+                loop {
+                    // Read the flag first: what the loop queued before
+                    // stopping is then published below.
+                    let stopping = thread_stop.load(Ordering::Acquire) || rx.is_abandoned();
+                    while let Ok(sample) = rx.pop() {
+                        match publisher.publish(&sample) {
+                            Ok(()) => stats.published += 1,
+                            Err(e) => {
+                                stats.errors += 1;
+                                if stats.first_error.is_none() {
+                                    let text = e.to_string();
+                                    eprintln!("bbr: telemetry: {text}");
+                                    stats.first_error = Some(text);
+                                }
+                            }
+                        }
+                    }
+                    if stopping {
+                        return stats;
+                    }
+                    std::thread::sleep(POLL_PERIOD);
+                }
+            })
+            .context("cannot start the telemetry thread")?;
+        let service = match ready_rx.recv() {
+            Ok(Ok(service)) => service,
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                return Err(anyhow::Error::new(e).context("cannot start telemetry"));
+            }
+            Err(_) => {
+                let _ = thread.join();
+                return Err(anyhow!("the telemetry thread ended at start"));
+            }
+        };
+        Ok((
+            TelemetryPort {
+                stop,
+                thread: Some(thread),
+                service,
+            },
+            LoopTelemetry {
+                queue: tx,
+                dropped: 0,
+            },
+        ))
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Publishes what is still queued, stops the thread and returns what it
+    /// did.
+    ///
+    /// # Errors
+    /// The thread panicked.
+    pub fn stop(mut self) -> Result<TelemetryStats> {
+        self.stop_thread()
+            .ok_or_else(|| anyhow!("the telemetry thread panicked"))
+    }
+
+    fn stop_thread(&mut self) -> Option<TelemetryStats> {
+        self.stop.store(true, Ordering::Release);
+        self.thread.take().and_then(|t| t.join().ok())
+    }
+}
+
+impl Drop for TelemetryPort {
+    fn drop(&mut self) {
+        self.stop_thread();
+    }
+}
