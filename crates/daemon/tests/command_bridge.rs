@@ -10,7 +10,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use bbr_daemon::runtime::command_bridge::{CommandBridge, LoopCommands, Reason, Verdict};
-use bbr_daemon::runtime::telemetry_port::TelemetryPort;
+use bbr_daemon::runtime::safety::FaultReason;
+use bbr_daemon::runtime::telemetry_port::{TelemetryPort, set_fault};
 use bbr_telemetry::{
     Command, CommandClient, CommandError, CommandRequest, CommandResponse, Mode, TelemetrySample,
     TelemetrySubscriber,
@@ -242,7 +243,22 @@ fn every_pushed_sample_reaches_a_subscriber_and_the_push_allocates_nothing() {
         let mut next = Instant::now();
         for tick in 0..N {
             let s = sample(tick);
-            let queued = counted(&mut allocs, || telemetry.push(&s));
+            let mut s = s;
+            let queued = counted(&mut allocs, || {
+                // Filling the fault text from the safety state machine's
+                // reason is part of the tick too.
+                if tick % 100 == 7 {
+                    let reason = FaultReason::CurrentMismatch {
+                        wheel: 1,
+                        commanded_a: 1.5,
+                        measured_a: -0.25,
+                    };
+                    set_fault(&mut s, Some(&reason));
+                } else {
+                    set_fault(&mut s, None);
+                }
+                telemetry.push(&s)
+            });
             assert!(queued, "queue full at tick {tick}");
             next += Duration::from_millis(1);
             if let Some(d) = next.checked_duration_since(Instant::now()) {

@@ -19,7 +19,9 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use anyhow::{Context, Result, anyhow};
-use bbr_telemetry::{IpcConfig, TelemetryPublisher, TelemetrySample};
+use bbr_telemetry::{FAULT_DETAIL_LEN, FaultCode, IpcConfig, TelemetryPublisher, TelemetrySample};
+
+use super::safety::{FaultReason, Mode};
 
 /// How often the publishing thread empties the queue.
 pub const POLL_PERIOD: Duration = Duration::from_millis(1);
@@ -187,5 +189,103 @@ impl TelemetryPort {
 impl Drop for TelemetryPort {
     fn drop(&mut self) {
         self.stop_thread();
+    }
+}
+
+impl From<Mode> for bbr_telemetry::Mode {
+    fn from(mode: Mode) -> Self {
+        match mode {
+            Mode::Idle => bbr_telemetry::Mode::Idle,
+            Mode::Armed => bbr_telemetry::Mode::Armed,
+            Mode::Balancing => bbr_telemetry::Mode::Balancing,
+            Mode::Stopped => bbr_telemetry::Mode::Stopped,
+            Mode::Fault => bbr_telemetry::Mode::Fault,
+        }
+    }
+}
+
+/// The telemetry code of a fault.
+pub fn fault_code(reason: &FaultReason) -> FaultCode {
+    match reason {
+        FaultReason::TiltLimit { .. } => FaultCode::TiltLimit,
+        FaultReason::SensorSilent { .. } => FaultCode::SensorSilent,
+        FaultReason::MotorFault { .. } => FaultCode::MotorFault,
+        FaultReason::CurrentMismatch { .. } => FaultCode::CurrentMismatch,
+        FaultReason::NonFinite => FaultCode::NonFinite,
+        FaultReason::OverrunStreak { .. } => FaultCode::OverrunStreak,
+    }
+}
+
+/// Fills a sample's `fault` and `fault_detail` from the safety state
+/// machine's fault (none: code 0, empty text). Allocation-free: the reason
+/// is formatted into a stack buffer, truncated to [`FAULT_DETAIL_LEN`].
+pub fn set_fault(sample: &mut TelemetrySample, reason: Option<&FaultReason>) {
+    use std::fmt::Write as _;
+
+    /// A stack buffer that keeps the whole characters that fit.
+    struct Fixed {
+        buf: [u8; FAULT_DETAIL_LEN],
+        len: usize,
+    }
+    impl std::fmt::Write for Fixed {
+        fn write_str(&mut self, s: &str) -> std::fmt::Result {
+            let mut take = s.len().min(FAULT_DETAIL_LEN - self.len);
+            while !s.is_char_boundary(take) {
+                take -= 1;
+            }
+            self.buf[self.len..self.len + take].copy_from_slice(&s.as_bytes()[..take]);
+            self.len += take;
+            Ok(())
+        }
+    }
+
+    match reason {
+        None => sample.set_fault(FaultCode::None, ""),
+        Some(reason) => {
+            let mut text = Fixed {
+                buf: [0; FAULT_DETAIL_LEN],
+                len: 0,
+            };
+            let _ = write!(text, "{reason}");
+            let detail = std::str::from_utf8(&text.buf[..text.len]).unwrap_or("");
+            sample.set_fault(fault_code(reason), detail);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_and_modes_map_to_their_telemetry_codes() {
+        let mut s = TelemetrySample::ZERO;
+        set_fault(
+            &mut s,
+            Some(&FaultReason::TiltLimit {
+                tilt_rad: 0.4,
+                limit_rad: 0.35,
+            }),
+        );
+        assert_eq!(s.fault(), Ok(FaultCode::TiltLimit));
+        assert_eq!(
+            s.fault_detail_str(),
+            "tilt 22.9 deg beyond the limit of 20.1 deg"
+        );
+        set_fault(&mut s, Some(&FaultReason::SensorSilent { sensor: "imu" }));
+        assert_eq!(s.fault(), Ok(FaultCode::SensorSilent));
+        assert_eq!(s.fault_detail_str(), "the imu link is silent");
+        set_fault(&mut s, None);
+        assert_eq!(s.fault(), Ok(FaultCode::None));
+        assert_eq!(s.fault_detail_str(), "");
+        assert_eq!(
+            bbr_telemetry::Mode::from(Mode::Balancing),
+            bbr_telemetry::Mode::Balancing
+        );
+        assert_eq!(bbr_telemetry::Mode::from(Mode::Fault).name(), "fault");
+        assert_eq!(
+            fault_code(&FaultReason::OverrunStreak { ticks: 5 }),
+            FaultCode::OverrunStreak
+        );
     }
 }
