@@ -7,6 +7,11 @@ use iceoryx2::prelude::{CallbackProgression, ipc};
 
 use crate::error::CleanupError;
 
+/// Attempts while another instance is cleaning up a dead node, and the
+/// wait between them (100 ms in all, at start-up only).
+const CLEANUP_RETRIES: u32 = 100;
+const CLEANUP_RETRY_PERIOD: std::time::Duration = std::time::Duration::from_millis(1);
+
 /// What [`remove_stale_resources`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StaleCleanup {
@@ -24,8 +29,8 @@ pub struct StaleCleanup {
 /// services, so that a new daemon can become publisher and server again.
 /// The daemon calls it at start-up.
 ///
-/// Nodes that another process is cleaning up at the same time, or already
-/// has, are not counted.
+/// Nodes that another process or thread has cleaned up meanwhile are not
+/// counted; one still being cleaned up by another after 100 ms is left to it.
 ///
 /// # Errors
 /// The nodes could not be listed.
@@ -41,16 +46,26 @@ pub fn remove_stale_resources_with_config(config: &Config) -> Result<StaleCleanu
     let mut report = StaleCleanup::default();
     Node::<ipc::Service>::list(config, |state| {
         if let NodeState::Dead(view) = state {
-            match view.try_remove_stale_resources() {
-                Ok(()) => report.removed += 1,
-                Err(
-                    NodeCleanupFailure::ResourcesAlreadyCleanedUp
-                    | NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode,
-                ) => {}
-                Err(e) => {
-                    report.failed += 1;
-                    report.first_failure.get_or_insert(e);
+            // Another thread of this process cleaning up (iceoryx2 lets one
+            // at a time, process-wide) or another process: try again for a
+            // while, then leave it to them.
+            for attempt in 0..=CLEANUP_RETRIES {
+                match view.clone().try_remove_stale_resources() {
+                    Ok(()) => report.removed += 1,
+                    Err(NodeCleanupFailure::ResourcesAlreadyCleanedUp) => {}
+                    Err(NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode)
+                        if attempt < CLEANUP_RETRIES =>
+                    {
+                        std::thread::sleep(CLEANUP_RETRY_PERIOD);
+                        continue;
+                    }
+                    Err(NodeCleanupFailure::AnotherInstanceIsCleaningUpTheNode) => {}
+                    Err(e) => {
+                        report.failed += 1;
+                        report.first_failure.get_or_insert(e);
+                    }
                 }
+                break;
             }
         }
         CallbackProgression::Continue

@@ -16,14 +16,54 @@ use iceoryx2::prelude::{FileName, SemanticString};
 
 const CHILD_ENV: &str = "BBR_TELEMETRY_STALE_CHILD";
 
-/// The isolated configuration of a prefix.
+/// The isolated configuration of a prefix; iceoryx2's own clean-ups of
+/// dead nodes off unless the prefix starts with "auto".
 fn config(prefix: &str) -> IpcConfig {
     let mut c = IpcConfig::default();
     c.global.prefix = FileName::new(prefix.as_bytes()).expect("prefix");
-    c.global.node.cleanup_dead_nodes_on_creation = false;
-    c.global.node.cleanup_dead_nodes_on_destruction = false;
-    c.global.service.cleanup_dead_nodes_on_open = false;
+    let auto = prefix.starts_with("auto");
+    c.global.node.cleanup_dead_nodes_on_creation = auto;
+    c.global.node.cleanup_dead_nodes_on_destruction = auto;
+    c.global.service.cleanup_dead_nodes_on_open = auto;
     c
+}
+
+/// Starts the child daemon in the configuration of `prefix`, waits until
+/// it holds its ports, and SIGKILLs it.
+fn kill_a_daemon(prefix: &str) {
+    let mut child = Process::new(std::env::current_exe().expect("test binary"))
+        .args(["--exact", "child_daemon", "--nocapture", "--test-threads=1"])
+        .env(CHILD_ENV, prefix)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("child");
+    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert!(
+            stdout.read_line(&mut line).expect("child output") > 0,
+            "child ended"
+        );
+        if line.trim_end().ends_with("CHILD-READY") {
+            break;
+        }
+    }
+    // SIGKILL: the child cannot clean anything up.
+    child.kill().expect("kill");
+    child.wait().expect("reap");
+}
+
+/// Removes this prefix's global management segment, which iceoryx2 keeps
+/// in /dev/shm for good (16 bytes).
+fn remove_global_segment(prefix: &str) {
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
 }
 
 /// In the child: become the daemon's publisher and server, say so, and
@@ -48,27 +88,7 @@ fn a_killed_daemons_ports_are_removed_and_a_new_daemon_can_start() {
     let prefix = format!("bbrtest{}_", std::process::id());
     let c = config(&prefix);
 
-    let mut child = Process::new(std::env::current_exe().expect("test binary"))
-        .args(["--exact", "child_daemon", "--nocapture", "--test-threads=1"])
-        .env(CHILD_ENV, &prefix)
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("child");
-    let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
-    let mut line = String::new();
-    loop {
-        line.clear();
-        assert!(
-            stdout.read_line(&mut line).expect("child output") > 0,
-            "child ended"
-        );
-        if line.trim_end().ends_with("CHILD-READY") {
-            break;
-        }
-    }
-    // SIGKILL: the child cannot clean anything up.
-    child.kill().expect("kill");
-    child.wait().expect("reap");
+    kill_a_daemon(&prefix);
 
     // Its publisher and server are still registered: a new daemon cannot
     // take their places (each service takes one).
@@ -94,15 +114,23 @@ fn a_killed_daemons_ports_are_removed_and_a_new_daemon_can_start() {
         "nothing left to remove, and live nodes are not touched"
     );
     drop((_publisher, _server));
-    // iceoryx2 keeps a 16-byte global management segment per prefix in
-    // /dev/shm for good; remove this test's.
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(entry.path());
-            }
-        }
-    }
+    remove_global_segment(&prefix);
+}
+
+/// With iceoryx2's default settings a new node already removes dead
+/// nodes' resources when it is created: the explicit call at the daemon's
+/// start is a second line (and finds nothing left).
+#[test]
+fn with_iceoryx2_defaults_a_new_daemon_starts_after_a_killed_one() {
+    let prefix = format!("autotest{}_", std::process::id());
+    let c = config(&prefix);
+    kill_a_daemon(&prefix);
+    let _publisher = TelemetryPublisher::create_with_config("stale", &c).expect("new publisher");
+    let _server = CommandServer::create_with_config("stale", &c).expect("new server");
+    let report = remove_stale_resources_with_config(&c).expect("cleanup");
+    assert_eq!(report.removed, 0, "{report:?}");
+    drop((_publisher, _server));
+    remove_global_segment(&prefix);
 }
 
 #[test]
