@@ -3,8 +3,10 @@
 //!
 //! Every sample is received (the subscriber's queue holds 20 s); with
 //! `--json` each is printed as one JSON object per line, otherwise a short
-//! human line at most every 100 ms. At the end a summary goes to stderr:
-//! how many samples, the tick range, and any gaps in the tick numbers.
+//! human line at most every 100 ms. It starts with the daemon's recent
+//! history (up to 256 samples, 1.28 s) when it joins a running daemon. At
+//! the end a summary goes to stderr: how many samples, the tick range, and
+//! any gaps in the tick numbers.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -54,9 +56,7 @@ struct Tally {
 
 impl Tally {
     fn add(&mut self, tick: u64) {
-        if let Some(last) = self.last_tick
-            && tick != last.wrapping_add(1)
-        {
+        if let Some(last) = self.last_tick.filter(|&last| tick != last.wrapping_add(1)) {
             self.gaps += 1;
             self.missing += tick.saturating_sub(last + 1);
         }
@@ -164,9 +164,7 @@ pub fn run(args: &TelemetryArgs) -> Result<ExitCode> {
         }
         if got {
             last_sample_at = Instant::now();
-        } else if let Some(t) = timeout
-            && last_sample_at.elapsed() >= t
-        {
+        } else if let Some(t) = timeout.filter(|&t| last_sample_at.elapsed() >= t) {
             break Err(t);
         }
         std::thread::sleep(POLL_PERIOD);
