@@ -205,3 +205,61 @@ fn bbr_telemetry_with_a_count_gives_up_when_nothing_comes() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("no telemetry sample"), "{stderr}");
 }
+
+/// The demonstration with the fake loop in place of `bbr run
+/// --virtual`: `bbr telemetry` started first receives every sample of 10 s
+/// at 200 Hz, and a `bbr cmd arm` sent meanwhile shows in the sample of the
+/// very tick it was accepted at. 10 s long: `cargo test -- --ignored`.
+#[test]
+#[ignore = "runs for 10 s"]
+fn ten_seconds_at_200_hz_every_sample_and_the_command_in_its_tick() {
+    let name = instance("tensec");
+    let viewer = Process::new(BBR)
+        .args([
+            "telemetry",
+            "--count",
+            "2000",
+            "--json",
+            "--instance",
+            &name,
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("bbr telemetry");
+    std::thread::sleep(Duration::from_millis(500));
+    let daemon = FakeDaemon::start(&name);
+    std::thread::sleep(Duration::from_secs(3));
+    let out = Process::new(BBR)
+        .args(["cmd", "arm", "--instance", &name])
+        .output()
+        .expect("bbr cmd");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let at: u64 = stdout
+        .trim()
+        .strip_prefix("accepted at tick ")
+        .unwrap_or_else(|| panic!("{stdout}"))
+        .parse()
+        .expect("tick");
+    let out = viewer.wait_with_output().expect("bbr telemetry");
+    drop(daemon);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    eprintln!("{stderr}");
+    let samples: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .expect("utf-8")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    let ticks: Vec<u64> = samples
+        .iter()
+        .map(|v| v["tick"].as_u64().expect("tick"))
+        .collect();
+    assert_eq!(ticks, (0..2000).collect::<Vec<_>>(), "gaps");
+    let at = at as usize;
+    assert_eq!(samples[at - 1]["mode"], "idle");
+    assert_eq!(
+        samples[at]["mode"], "armed",
+        "the command took effect in its tick"
+    );
+}
