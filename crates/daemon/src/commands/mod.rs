@@ -1,6 +1,7 @@
 //! The command line: one module per command group.
 
 pub mod analyze;
+pub mod cmd;
 pub mod config_check;
 pub mod design;
 pub mod gains;
@@ -8,6 +9,7 @@ pub mod model;
 pub mod replay;
 pub mod run;
 pub mod sim;
+pub mod telemetry;
 pub mod virtual_robot;
 
 use clap::{Parser, Subcommand};
@@ -47,6 +49,10 @@ pub enum Command {
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
     /// Runs the estimator and controller again on a daemon log's sensor data; exit 0 if identical.
     Replay(replay::ReplayArgs),
+    /// A running daemon's telemetry, live (iceoryx2 shared memory).
+    Telemetry(telemetry::TelemetryArgs),
+    /// Sends a command to a running daemon: arm, disarm, reset, goto, trajectory, controller.
+    Cmd(cmd::CmdArgs),
 }
 
 /// Runs a parsed command line.
@@ -61,5 +67,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::VirtualRobot(args) => virtual_robot::run(&args),
         Command::Config(cmd) => config_check::run(&cmd),
         Command::Replay(args) => replay::run(&args),
+        Command::Telemetry(args) => telemetry::run(&args),
+        Command::Cmd(args) => cmd::run(&args),
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod assemble;
 pub mod clock;
+pub mod command_bridge;
 pub mod control_loop;
 pub mod daemon_loop;
 pub mod estimator;
@@ -21,5 +22,6 @@ pub mod rt_setup;
 pub mod safety;
 pub mod serial_link;
 pub mod supervisor;
+pub mod telemetry_port;
 pub mod timing_stats;
 pub mod virtual_link;
