@@ -114,3 +114,73 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
     );
     std::fs::remove_file(&log).ok();
 }
+
+#[test]
+fn another_process_sees_every_sample_and_its_command_acts_within_a_tick() {
+    let inst = instance("ipc");
+    let mut daemon = Command::new(BBR)
+        .args([
+            "run",
+            "--virtual",
+            "--duration",
+            "10",
+            "--summary-json",
+            "-",
+        ])
+        .args(["--ipc-instance", &inst])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start bbr run");
+    let viewer = Command::new(BBR)
+        .args([
+            "telemetry",
+            "--json",
+            "--count",
+            "2000",
+            "--instance",
+            &inst,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start bbr telemetry");
+    std::thread::sleep(Duration::from_secs(5));
+    let cmd = Command::new(BBR)
+        .args(["cmd", "--instance", &inst, "disarm"])
+        .output()
+        .expect("bbr cmd");
+    let answer = String::from_utf8_lossy(&cmd.stdout).to_string();
+    assert!(cmd.status.success(), "{answer}");
+    let tick: u64 = answer
+        .trim()
+        .strip_prefix("accepted at tick ")
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{answer}"));
+    let status = wait(&mut daemon, Duration::from_secs(15));
+    assert!(status.success());
+    let viewer = viewer.wait_with_output().expect("telemetry output");
+    assert!(viewer.status.success());
+    let samples: Vec<Value> = String::from_utf8_lossy(&viewer.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON sample per line"))
+        .collect();
+    assert_eq!(samples.len(), 2000);
+    for (i, s) in samples.iter().enumerate() {
+        assert_eq!(s["tick"].as_u64(), Some(i as u64), "no gap: {s}");
+        assert!(s["t_ns"].as_u64().is_some());
+    }
+    // The disarm took effect in the tick that answered it.
+    let at = tick as usize;
+    assert_eq!(samples[at - 1]["mode"], "balancing");
+    assert_eq!(samples[at]["mode"], "stopped");
+    assert_eq!(
+        samples[at]["wheel_command_nm"],
+        serde_json::json!([0.0, 0.0, 0.0])
+    );
+    let out = daemon.wait_with_output().expect("summary");
+    let summary: Value = serde_json::from_slice(&out.stdout).expect("summary JSON");
+    assert_eq!(summary["ipc"]["published"], 2000, "{summary}");
+    assert_eq!(summary["ipc"]["dropped"], 0, "{summary}");
+    assert_eq!(summary["ipc"]["commands_answered"], 1, "{summary}");
+}

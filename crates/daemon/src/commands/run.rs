@@ -18,16 +18,18 @@ use crate::config::{EMBEDDED_CONFIG, EMBEDDED_NAME};
 use crate::daemon_config::RealtimeSection;
 use crate::design::gains_file::{load_gains, params_hash};
 use crate::runtime::assemble::{LoopChoices, MpcPlannerMode, build_law, build_loop};
+use crate::runtime::command_bridge::CommandBridge;
 use crate::runtime::control_loop::{ControllerKind, Law};
-use crate::runtime::daemon_loop::{LoopEnd, RecordSink};
+use crate::runtime::daemon_loop::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
 use crate::runtime::estimator::EstimatorKind;
 use crate::runtime::log::{LogHeader, LogThread};
 use crate::runtime::loop_record::LoopRecord;
-use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread};
+use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread, TelemetryFactory};
 use crate::runtime::reference_plan::ReferencePlan;
 use crate::runtime::safety::{FaultReason, Mode, Safety};
 use crate::runtime::serial_link::{SerialLink, SerialLinkStats};
 use crate::runtime::supervisor::{DaemonCommand, Supervisor};
+use crate::runtime::telemetry_port::TelemetryPort;
 use crate::runtime::timing_stats::TimingSummary;
 use crate::runtime::virtual_link::VirtualLink;
 use crate::sim::record::TickRecord;
@@ -263,6 +265,27 @@ pub struct LogSummary {
     pub flush_max_ms: f64,
 }
 
+/// Telemetry and commands of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IpcSummary {
+    /// The instance: services `bbr/<instance>/telemetry` and `.../command`.
+    pub instance: String,
+    /// Stale resources of dead daemons removed at start.
+    pub stale_removed: usize,
+    /// Samples published.
+    pub published: u64,
+    /// Samples the loop's queue dropped (the publisher thread was behind).
+    pub dropped: u64,
+    /// Samples iceoryx2 refused.
+    pub publish_errors: u64,
+    /// Commands received.
+    pub commands_received: u64,
+    /// Commands answered with the loop's verdict.
+    pub commands_answered: u64,
+    /// Commands the bridge refused itself (invalid, loop silent).
+    pub commands_refused_by_bridge: u64,
+}
+
 /// A fault seen during the run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FaultEvent {
@@ -312,6 +335,8 @@ pub struct RunSummary {
     pub log_dropped: u64,
     /// The MCAP log, if one was written.
     pub log: Option<LogSummary>,
+    /// Telemetry and commands over iceoryx2, if on.
+    pub ipc: Option<IpcSummary>,
     /// The serial links' counters (on the robot).
     pub serial: Option<SerialSummary>,
 }
@@ -717,6 +742,12 @@ fn print_summary(s: &RunSummary) {
             fault.tick, fault.t_s, fault.reason
         );
     }
+    if let Some(ipc) = &s.ipc {
+        println!(
+            "  telemetry:      bbr/{}/telemetry: {} samples published, {} dropped; {} commands ({} answered)",
+            ipc.instance, ipc.published, ipc.dropped, ipc.commands_received, ipc.commands_answered
+        );
+    }
     if let Some(log) = &s.log {
         println!(
             "  log:            {} ({} records, {} dropped, {} flushes, longest {:.1} ms)",
@@ -793,6 +824,7 @@ fn summarize<L>(
         realtime_warnings: r.rt.warnings.clone(),
         log_dropped: r.log.as_ref().map_or(0, |l| l.dropped()),
         log: None,
+        ipc: None,
         serial,
     }
 }
@@ -870,7 +902,48 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
         None => (None, None),
     };
-    let mut summary = match link {
+    let ipc = if loaded.config.telemetry.enabled && !args.no_telemetry {
+        let instance = args
+            .ipc_instance
+            .clone()
+            .unwrap_or_else(|| loaded.config.telemetry.instance.clone());
+        bbr_telemetry::check_instance(&instance)
+            .map_err(|e| anyhow::anyhow!("--ipc-instance: {e}"))?;
+        let stale = match bbr_telemetry::remove_stale_resources() {
+            Ok(c) => {
+                if c.failed > 0 {
+                    eprintln!(
+                        "bbr run: warning: {} dead iceoryx2 nodes could not be cleaned up ({:?})",
+                        c.failed, c.first_failure
+                    );
+                }
+                c.removed
+            }
+            Err(e) => {
+                eprintln!("bbr run: warning: cannot list iceoryx2 nodes: {e:#}");
+                0
+            }
+        };
+        let (port, loop_telemetry) = TelemetryPort::start(&instance)?;
+        let (bridge, loop_commands) = CommandBridge::start(&instance)?;
+        Some((instance, stale, port, bridge, loop_telemetry, loop_commands))
+    } else {
+        None
+    };
+    let (ipc_handles, telemetry, commands) = match ipc {
+        Some((instance, stale, port, bridge, t, c)) => {
+            let factory: TelemetryFactory =
+                Box::new(move || Ok(Box::new(t) as Box<dyn TelemetrySink>));
+            let commands: Box<dyn CommandSource + Send> = Box::new(c);
+            (
+                Some((instance, stale, port, bridge)),
+                Some(factory),
+                Some(commands),
+            )
+        }
+        None => (None, None, None),
+    };
+    let (mut summary, telemetry_dropped) = match link {
         RunLink::Virtual(link) => {
             let thread = LoopThread {
                 supervisor,
@@ -880,13 +953,14 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 stop,
                 phase_lock: false,
                 realtime,
-                telemetry: None,
+                telemetry,
                 log: log_queue,
-                commands: None,
+                commands,
                 accumulator: RunAccumulator::new(dt_s, true),
             };
             let r = join(thread.spawn()?)?;
-            summarize(&r, "virtual", None, &choices, &loaded, noise, args.seed)
+            let s = summarize(&r, "virtual", None, &choices, &loaded, noise, args.seed);
+            (s, r.telemetry_dropped)
         }
         RunLink::Serial(link, serial) => {
             let thread = LoopThread {
@@ -897,18 +971,19 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 stop,
                 phase_lock: true,
                 realtime,
-                telemetry: None,
+                telemetry,
                 log: log_queue,
-                commands: None,
+                commands,
                 accumulator: RunAccumulator::new(dt_s, false),
             };
             let r = join(thread.spawn()?)?;
             let serial = serial_figures(serial, &r.link);
             let s = summarize(&r, "serial", Some(serial), &choices, &loaded, noise, 0);
+            let dropped = r.telemetry_dropped;
             // Dropping the links sends a last "all motors off" and stops
             // their threads.
             drop(r);
-            s
+            (s, dropped)
         }
     };
     if let (Some(thread), Some(path)) = (log_thread, log_path) {
@@ -921,6 +996,20 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             dropped: stats.dropped,
             flushes: stats.writer.flushes,
             flush_max_ms: stats.writer.flush_max_ns as f64 * 1e-6,
+        });
+    }
+    if let Some((instance, stale_removed, port, bridge)) = ipc_handles {
+        let t = port.stop()?;
+        let b = bridge.stop()?;
+        summary.ipc = Some(IpcSummary {
+            instance,
+            stale_removed,
+            published: t.published,
+            dropped: telemetry_dropped,
+            publish_errors: t.errors,
+            commands_received: b.received,
+            commands_answered: b.answered,
+            commands_refused_by_bridge: b.refused_by_bridge,
         });
     }
     for w in &summary.realtime_warnings {

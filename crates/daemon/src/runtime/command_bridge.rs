@@ -38,7 +38,7 @@ pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
 /// Identifies a command between [`LoopCommands::poll`] and
 /// [`LoopCommands::answer`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct CommandId(u64);
+pub struct CommandId(pub u64);
 
 /// A command for the loop to decide on.
 #[derive(Debug, Clone, Copy, PartialEq)]

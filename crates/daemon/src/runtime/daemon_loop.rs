@@ -22,6 +22,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub trait TelemetrySink {
     /// Publishes the tick; must not block or allocate.
     fn publish(&mut self, record: &LoopRecord);
+    /// Samples dropped so far (a full queue).
+    fn dropped(&self) -> u64 {
+        0
+    }
 }
 
 /// Where each tick's record goes for the log.

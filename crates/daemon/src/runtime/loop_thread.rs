@@ -47,6 +47,8 @@ pub struct LoopResult<L, A> {
     pub accumulator: A,
     /// The log's queue, to read its count from.
     pub log: Option<Box<dyn RecordSink + Send>>,
+    /// Telemetry samples dropped (a full queue).
+    pub telemetry_dropped: u64,
 }
 
 /// The thread's inputs.
@@ -138,8 +140,10 @@ where
             &mut timing,
             |r| accumulator.add(r),
         );
+        let telemetry_dropped = telemetry.as_ref().map_or(0, |t| t.dropped());
         drop(telemetry);
         Ok(LoopResult {
+            telemetry_dropped,
             end,
             supervisor: self.supervisor,
             link: self.link,

@@ -9,6 +9,7 @@ pub mod control_loop;
 pub mod daemon_loop;
 pub mod estimator;
 pub mod frame;
+pub mod ipc_ports;
 pub mod link;
 pub mod log;
 pub mod loop_record;
