@@ -1,0 +1,252 @@
+//! The daemon's whole tick allocates nothing after start-up: waiting for the
+//! deadline, taking commands, sensing, estimating, controlling, filtering,
+//! allocating, the safety state machine (a fault and a reset included),
+//! actuating, and handing the tick to telemetry (iceoryx2, through its
+//! queue) and to the MCAP log. A counting global allocator, on the loop's
+//! thread only, while real telemetry, command and log threads run beside it.
+
+use bbr_daemon::commands::model::Loaded;
+use bbr_daemon::commands::run::build_supervisor;
+use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
+use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::command_bridge::CommandBridge;
+use bbr_daemon::runtime::control_loop::ControllerKind;
+use bbr_daemon::runtime::daemon_loop::{LoopSettings, Ports, run_loop};
+use bbr_daemon::runtime::estimator::EstimatorKind;
+use bbr_daemon::runtime::frame::SensorFrame;
+use bbr_daemon::runtime::link::RobotLink;
+use bbr_daemon::runtime::log::{LogHeader, LogThread};
+use bbr_daemon::runtime::loop_record::LinkStatus;
+use bbr_daemon::runtime::pacer::MonotonicPacer;
+use bbr_daemon::runtime::safety::Mode;
+use bbr_daemon::runtime::telemetry_port::TelemetryPort;
+use bbr_daemon::runtime::timing_stats::TimingStats;
+use bbr_daemon::runtime::virtual_link::{Injection, VirtualLink};
+use bbr_daemon::sim::robot::SimRobot;
+use bbr_plant::BallBot;
+use bbr_plant::model3d::State;
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_telemetry::{Command, CommandClient, ControllerCode, TelemetrySubscriber};
+use nalgebra::Vector3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static CALLS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note() {
+    let _ = COUNTING.try_with(|on| {
+        if on.get() {
+            let _ = CALLS.try_with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+// SAFETY: forwards every call to `System` unchanged; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: the caller's contract.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        // SAFETY: the caller's contract.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        // SAFETY: the caller's contract.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        note();
+        // SAFETY: the caller's contract.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// The virtual robot, with a NaN from the gyro at ticks 240 and 241 (1.2 s).
+struct Glitchy {
+    link: VirtualLink,
+    tick: u64,
+}
+
+impl RobotLink for Glitchy {
+    fn sense(&mut self) -> SensorFrame {
+        self.link.inject(match self.tick {
+            240..242 => Some(Injection::NanGyro),
+            _ => None,
+        });
+        self.tick += 1;
+        self.link.sense()
+    }
+    fn actuate(&mut self, wheel_nm: &Vector3<f64>) {
+        self.link.actuate(wheel_nm)
+    }
+    fn status(&mut self) -> LinkStatus {
+        self.link.status()
+    }
+}
+
+fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filter: bool) {
+    let instance = format!(
+        "alloc{}-{}-{}",
+        std::process::id(),
+        estimator.name(),
+        controller.name()
+    );
+    let config = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).unwrap();
+    let params = config.robot_params().unwrap();
+    let model = BallBot::new(params.model, config.model.kinematics);
+    let loaded = Loaded {
+        config,
+        params,
+        model,
+    };
+    let profile = SensorProfile::thesis();
+    let choices = LoopChoices {
+        estimator,
+        controller,
+        torque_filter,
+        ..LoopChoices::default()
+    };
+    let mut sup = build_supervisor(&loaded, &choices, &profile, None).unwrap();
+    let robot = SimRobot::new(
+        loaded.params.model,
+        loaded.model.kinematics(),
+        &profile,
+        3,
+        State::zeros(),
+        200.0,
+    )
+    .unwrap();
+    let mut link = Glitchy {
+        link: VirtualLink::new(
+            robot,
+            profile.motor.wheel_torque_constant_nm_a,
+            profile.motor.delay_samples,
+        ),
+        tick: 0,
+    };
+    let (port, mut telemetry) = TelemetryPort::start(&instance).unwrap();
+    let (bridge, mut commands) = CommandBridge::start(&instance).unwrap();
+    let subscriber = TelemetrySubscriber::create(&instance).unwrap();
+    let log_path = std::env::temp_dir().join(format!("{instance}.mcap"));
+    let header = LogHeader::new(
+        "test".into(),
+        EMBEDDED_NAME.into(),
+        EMBEDDED_CONFIG.into(),
+        loaded.model.kinematics(),
+        profile.clone(),
+        choices.clone(),
+        200.0,
+    );
+    let (log, mut queue) =
+        LogThread::start(&log_path, header, 4096, Duration::from_millis(200)).unwrap();
+
+    // Another process's commands, in time with the run below: arm; go to a
+    // point; a refused switch; after the NaN's fault, reset and arm again.
+    let client_instance = instance.clone();
+    let client = std::thread::spawn(move || {
+        let client = CommandClient::create(&client_instance).unwrap();
+        let mut verdicts = Vec::new();
+        let mut elapsed = Duration::ZERO;
+        for (at_ms, c) in [
+            (300, Command::Arm),
+            (700, Command::Goto { x_m: 0.1, y_m: 0.0 }),
+            (900, Command::Controller(ControllerCode::Siso)),
+            (1250, Command::Reset),
+            (1260, Command::Arm),
+        ] {
+            std::thread::sleep(Duration::from_millis(at_ms) - elapsed);
+            elapsed = Duration::from_millis(at_ms);
+            let r = client
+                .send(&c)
+                .unwrap()
+                .wait_response(Duration::from_secs(2))
+                .unwrap();
+            verdicts.push(r.is_accepted());
+        }
+        verdicts
+    });
+
+    let stop = AtomicBool::new(false);
+    let mut stats = TimingStats::default();
+    let mut pacer = MonotonicPacer::start(200);
+    let mut modes = Vec::with_capacity(1000);
+    let mut faulted = false;
+    let settings = LoopSettings {
+        period_ns: 5_000_000,
+        max_ticks: Some(1000),
+        stop: &stop,
+        phase_lock: false,
+    };
+    // Counting starts after 20 ticks (the first publish, the queues' first
+    // use) and covers every tick from then on, whole.
+    run_loop(
+        &mut sup,
+        &mut link,
+        &mut pacer,
+        Ports {
+            telemetry: &mut telemetry,
+            log: &mut queue,
+            commands: &mut commands,
+        },
+        &settings,
+        &mut stats,
+        |r| {
+            if r.tick == 20 {
+                COUNTING.with(|c| c.set(true));
+            }
+            faulted |= r.mode == Mode::Fault;
+            if modes.len() < modes.capacity() {
+                modes.push(r.mode);
+            }
+        },
+    );
+    COUNTING.with(|c| c.set(false));
+    let calls = CALLS.with(|c| c.get());
+    let verdicts = client.join().unwrap();
+    let mut received = 0;
+    while let Ok(Some(_)) = subscriber.receive() {
+        received += 1;
+    }
+    let tstats = port.stop().unwrap();
+    bridge.stop().unwrap();
+    let lstats = log.finish().unwrap();
+    std::fs::remove_file(&log_path).ok();
+    assert_eq!(
+        calls,
+        0,
+        "allocator calls in 980 ticks ({}, {}, filter {torque_filter})",
+        estimator.name(),
+        controller.name()
+    );
+    // The run did what it should have, so the count covered it all.
+    assert_eq!(verdicts, vec![true, true, false, true, true], "commands");
+    assert!(faulted, "the NaN faulted the loop");
+    let fault_at = modes.iter().position(|m| *m == Mode::Fault).unwrap();
+    assert!(
+        modes[fault_at..].contains(&Mode::Balancing),
+        "balancing again after the reset"
+    );
+    assert_eq!(tstats.published, 1000);
+    assert!(received > 0);
+    assert_eq!(lstats.writer.records, 1000);
+}
+
+#[test]
+fn the_whole_tick_allocates_nothing() {
+    whole_tick(EstimatorKind::Complementary, ControllerKind::Lqr, false);
+    whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, true);
+}
