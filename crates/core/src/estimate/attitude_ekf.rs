@@ -29,8 +29,9 @@
 //! The magnitude test does not see every acceleration: a horizontal
 //! acceleration a changes |f| only by ≈ a²/2g but tilts f by atan(a/g). A
 //! caller that knows the IMU's linear acceleration (ball acceleration plus
-//! the lever arm's l·ψ̈ and l·ψ̇² terms) should subtract it (in body axes)
-//! from the specific force before the update.
+//! the lever arm's l·ψ̈ and l·ψ̇² terms) passes it (in body axes) to
+//! [`AttitudeEkf::step_compensated`], which subtracts it from the specific
+//! force before the update.
 //!
 //! The accelerometer does not observe the yaw, nor the bias component about
 //! the vertical (along Rᵀe_z in body axes, ≈ b_z near upright): it turns only
@@ -326,6 +327,22 @@ impl AttitudeEkf {
         }
     }
 
+    /// One tick as [`step`](Self::step), with the accelerometer compensated
+    /// for the IMU's own acceleration: `imu_accel_body_m_s2` is the estimated
+    /// acceleration of the IMU's point, in body axes \[m/s²\], subtracted from
+    /// the specific force before the update (and before the magnitude test),
+    /// so that what is left is the gravity direction f − Rᵀa = Rᵀ(0, 0, g).
+    /// Zero gives [`step`](Self::step). O(1), no allocation.
+    #[inline]
+    pub fn step_compensated(
+        &mut self,
+        gyro_rad_s: &Vector3<f64>,
+        accel_m_s2: &Vector3<f64>,
+        imu_accel_body_m_s2: &Vector3<f64>,
+    ) -> AttitudeEstimate {
+        self.step(gyro_rad_s, &(accel_m_s2 - imu_accel_body_m_s2))
+    }
+
     /// The angle rates of the last prediction \[rad/s\].
     pub fn last_rates_rad_s(&self) -> Vector3<f64> {
         self.last_rates
@@ -521,6 +538,49 @@ mod tests {
         let psi = Vector3::new(0.3, 0.0, 0.0);
         let acc = world_from_body(&psi).transpose() * Vector3::new(0.0, 0.0, s.gravity_m_s2);
         assert_eq!(f.update_accel(&acc), AccelUpdate::RejectedInnovation);
+    }
+
+    #[test]
+    fn a_compensated_constant_acceleration_gives_the_true_tilt() {
+        // The IMU accelerates at 1.2 m/s² (world x) with the body tilted:
+        // f = Rᵀ(a + g e_z). Its magnitude is within the rejection threshold,
+        // so the uncompensated filter uses it and leans by about atan(a/g).
+        let s = AttitudeEkfSettings::builder().build().unwrap();
+        let g = s.gravity_m_s2;
+        let psi = Vector3::new(-0.03, 0.05, -0.4);
+        let r = world_from_body(&psi);
+        let a_world = Vector3::new(1.2, 0.3, 0.0);
+        let f = r.transpose() * (a_world + Vector3::new(0.0, 0.0, g));
+        let a_body = r.transpose() * a_world;
+        let mut plain = AttitudeEkf::new(s).unwrap();
+        let mut comp = AttitudeEkf::new(s).unwrap();
+        plain.reset(&psi, &Vector3::zeros());
+        comp.reset(&psi, &Vector3::zeros());
+        for _ in 0..4000 {
+            plain.step(&Vector3::zeros(), &f);
+            comp.step_compensated(&Vector3::zeros(), &f, &a_body);
+        }
+        let e = (comp.psi_rad() - psi).fixed_rows::<2>(0).norm();
+        assert!(e < 1e-9, "{e}");
+        assert_eq!(
+            comp.last_accel_update(),
+            AccelUpdate::Used {
+                variance_factor: 1.0 + (((f - a_body).norm() - g) / 0.3).powi(2)
+            }
+        );
+        let off = (plain.psi_rad() - psi)
+            .fixed_rows::<2>(0)
+            .norm()
+            .to_degrees();
+        assert!(off > 5.0, "{off} deg");
+        // A zero correction is the plain step.
+        let mut a = AttitudeEkf::new(s).unwrap();
+        let mut b = AttitudeEkf::new(s).unwrap();
+        let gyro = Vector3::new(0.01, -0.02, 0.03);
+        assert_eq!(
+            a.step(&gyro, &f),
+            b.step_compensated(&gyro, &f, &Vector3::zeros())
+        );
     }
 
     #[test]

@@ -117,6 +117,23 @@ impl ComplementaryFilter {
         self.step_tilt(gyro_rad_s, &tilt)
     }
 
+    /// One tick as [`step`](Self::step), with the accelerometer compensated
+    /// for the IMU's own acceleration: `imu_accel_body_m_s2` is the estimated
+    /// acceleration of the IMU's point, in body axes \[m/s²\], subtracted from
+    /// the specific force so that what is left is the gravity direction,
+    /// f − Rᵀa = Rᵀ(0, 0, g). Zero gives [`step`](Self::step). Eq. 5.1 takes
+    /// the specific force for gravity: a horizontal acceleration a then reads
+    /// as a tilt of atan(a/g) (4.7° at 0.8 m/s²). O(1), no allocation.
+    #[inline]
+    pub fn step_compensated(
+        &mut self,
+        gyro_rad_s: &Vector3<f64>,
+        accel_m_s2: &Vector3<f64>,
+        imu_accel_body_m_s2: &Vector3<f64>,
+    ) -> AttitudeEstimate {
+        self.step(gyro_rad_s, &(accel_m_s2 - imu_accel_body_m_s2))
+    }
+
     /// One tick from the body rates `gyro_rad_s` and an accelerometer tilt
     /// `tilt_acc_rad` = (ψx,acc, ψy,acc) \[rad\] (Eq. 5.1). O(1), no allocation.
     #[inline]
@@ -324,6 +341,44 @@ mod tests {
         let f = super::super::world_from_body(&psi).transpose() * Vector3::new(0.0, 0.0, g);
         let e = cf.step(&Vector3::zeros(), &f);
         assert!((e.psi_rad - psi).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_compensated_constant_acceleration_gives_the_true_tilt() {
+        // A body held at a tilt while its IMU accelerates at 0.8 m/s² along
+        // x and −0.5 m/s² along y (world): the specific force is
+        // f = Rᵀ(a + g e_z) (as `bbr_plant::sensors::truth` makes it).
+        let g = 9.81;
+        let psi = Vector3::new(0.04, -0.03, 0.7);
+        let r = super::super::world_from_body(&psi);
+        let a_world = Vector3::new(0.8, -0.5, 0.0);
+        let f = r.transpose() * (a_world + Vector3::new(0.0, 0.0, g));
+        let a_body = r.transpose() * a_world;
+        let mut plain = ComplementaryFilter::thesis();
+        let mut comp = ComplementaryFilter::thesis();
+        plain.reset(&psi);
+        comp.reset(&psi);
+        for _ in 0..3000 {
+            plain.step(&Vector3::zeros(), &f);
+            comp.step_compensated(&Vector3::zeros(), &f, &a_body);
+        }
+        let e = comp.psi_rad() - psi;
+        assert!(e[0].abs() < 1e-12 && e[1].abs() < 1e-12, "{e}");
+        // Without the correction the filter settles on the accelerometer's
+        // apparent tilt, degrees off.
+        let apparent = tilt_from_specific_force(&f);
+        let ep = plain.psi_rad().fixed_rows::<2>(0) - apparent;
+        assert!(ep.norm() < 1e-12);
+        let off = (apparent - psi.fixed_rows::<2>(0)).norm().to_degrees();
+        assert!(off > 5.0, "{off} deg");
+        // A zero correction is the plain step.
+        let mut a = ComplementaryFilter::thesis();
+        let mut b = ComplementaryFilter::thesis();
+        let gyro = Vector3::new(0.01, -0.02, 0.03);
+        assert_eq!(
+            a.step(&gyro, &f),
+            b.step_compensated(&gyro, &f, &Vector3::zeros())
+        );
     }
 
     #[test]
