@@ -19,7 +19,7 @@ use crate::design::gains_file::{load_gains, params_hash};
 use crate::runtime::assemble::{LoopChoices, build_law, build_loop};
 use crate::runtime::control_loop::{ControllerKind, Law};
 use crate::runtime::daemon_loop::LoopEnd;
-use crate::runtime::estimator::EstimatorKind;
+use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
 use crate::runtime::loop_record::LoopRecord;
 use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread};
 use crate::runtime::reference_plan::ReferencePlan;
@@ -511,6 +511,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         flip_lqr_sign: false,
         lqr_feedforward: c.lqr_feedforward,
         allocation: c.allocation_method(),
+        accel_compensation: AccelCompensation::default(),
     })
 }
 

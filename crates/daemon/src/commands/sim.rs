@@ -4,7 +4,7 @@ use super::model::ModelArgs;
 use crate::design::gains_file::params_hash;
 use crate::runtime::assemble::LoopChoices;
 use crate::runtime::control_loop::ControllerKind;
-use crate::runtime::estimator::EstimatorKind;
+use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
 use crate::sim::mcap_log::McapLogger;
 use crate::sim::plot::write_plots;
 use crate::sim::record::TickRecord;
@@ -58,6 +58,19 @@ pub enum SimAllocation {
     Qp,
 }
 
+/// The accelerometer's compensation on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimAccelCompensation {
+    /// None: the specific force is taken for gravity (the thesis).
+    None,
+    /// The IMU's acceleration from the linear model (ball and lever arm).
+    Model,
+    /// The IMU's velocity (estimated ball velocity plus ω × p) differenced.
+    Velocity,
+    /// The model, corrected at low frequency by the differenced velocity.
+    Blend,
+}
+
 /// `bbr sim` arguments.
 #[derive(Debug, Args)]
 pub struct SimArgs {
@@ -108,6 +121,10 @@ pub struct SimArgs {
     /// How wheel torques beyond the motors' limit are handled.
     #[arg(long, value_enum, default_value = "clip")]
     allocation: SimAllocation,
+    /// How the attitude filters' accelerometer is compensated for the IMU's
+    /// own acceleration.
+    #[arg(long, value_enum, default_value = "blend")]
+    accel_compensation: SimAccelCompensation,
     /// The QP allocator's yaw weight relative to the tilt channels' (default
     /// 1e-4: tilt first, yaw given up first; 1: plain least squares).
     #[arg(long)]
@@ -230,6 +247,12 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
                 SimAllocation::Qp => AllocationMethod::Qp {
                     yaw_weight: args.yaw_weight.unwrap_or(DEFAULT_YAW_WEIGHT),
                 },
+            },
+            accel_compensation: match args.accel_compensation {
+                SimAccelCompensation::None => AccelCompensation::None,
+                SimAccelCompensation::Model => AccelCompensation::Model,
+                SimAccelCompensation::Velocity => AccelCompensation::Velocity,
+                SimAccelCompensation::Blend => AccelCompensation::Blend,
             },
         },
         profile,

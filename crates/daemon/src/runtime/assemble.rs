@@ -2,7 +2,9 @@
 //! the same assembly for `bbr sim` and the daemon.
 
 use super::control_loop::{ControlLoop, ControllerKind, Law};
-use super::estimator::{Estimator, EstimatorKind, EstimatorSetup};
+use super::estimator::{
+    AccelCompensation, Estimator, EstimatorKind, EstimatorSetup, TiltAxisModel,
+};
 use crate::design::lqr::{LqrConfig, design as design_lqr};
 use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
 use bbr_core::estimate::BallAxisModel;
@@ -37,6 +39,9 @@ pub struct LoopChoices {
     /// How wheel torques beyond the motors' limit are handled (default:
     /// each wheel clipped on its own).
     pub allocation: AllocationMethod,
+    /// How the attitude filters' accelerometer is compensated for the
+    /// IMU's own acceleration (beyond the thesis; default: the linear model).
+    pub accel_compensation: AccelCompensation,
 }
 
 impl Default for LoopChoices {
@@ -50,6 +55,7 @@ impl Default for LoopChoices {
             flip_lqr_sign: false,
             lqr_feedforward: true,
             allocation: AllocationMethod::Clip,
+            accel_compensation: AccelCompensation::default(),
         }
     }
 }
@@ -172,6 +178,17 @@ pub fn build_loop(
         gyro_noise_density_rad_s_sqrt_hz: gyro_density.max(1e-5),
         accel_noise_m_s2: profile.imu.accel_white_std_m_s2,
         average_gyro: choices.average_gyro,
+        // x plane: ψ̈y (8) from ψy (3) and τy (1); y plane: ψ̈x (7), ψx (2), τx (0).
+        x_tilt: TiltAxisModel {
+            angular_accel_per_tilt_s2: lin.a[(8, 3)],
+            angular_accel_per_torque_rad_s2_nm: bm[(8, 1)],
+        },
+        y_tilt: TiltAxisModel {
+            angular_accel_per_tilt_s2: lin.a[(7, 2)],
+            angular_accel_per_torque_rad_s2_nm: bm[(7, 0)],
+        },
+        imu_position_body_m: nalgebra::Vector3::from(profile.imu.position_body_m),
+        accel_compensation: choices.accel_compensation,
     };
     let estimator = Estimator::new(choices.estimator, &setup)?;
     let fir = if choices.torque_filter {

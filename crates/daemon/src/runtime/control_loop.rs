@@ -97,6 +97,8 @@ pub struct ControlLoop {
     torque_filter: Option<Fir<Vector3<f64>, 5>>,
     allocation: Allocation,
     last_tau_virtual_nm: Vector3<f64>,
+    /// The wheel torques allocated at the last tick (after the limit) \[N m\].
+    last_wheel_nm: Vector3<f64>,
     ticks: u64,
 }
 
@@ -115,6 +117,7 @@ impl ControlLoop {
             torque_filter: torque_filter.map(Fir::new),
             allocation,
             last_tau_virtual_nm: Vector3::zeros(),
+            last_wheel_nm: Vector3::zeros(),
             ticks: 0,
         }
     }
@@ -136,6 +139,7 @@ impl ControlLoop {
     /// wheels.
     pub fn scale_applied_torque(&mut self, factor: f64) {
         self.last_tau_virtual_nm *= factor;
+        self.last_wheel_nm *= factor;
     }
 
     /// Puts `law` in place of the control law in use and returns the old
@@ -154,7 +158,11 @@ impl ControlLoop {
         measurement_offset: &StateVector,
     ) -> TickOutput {
         self.ticks += 1;
-        let estimate = self.estimator.update(frame, &self.last_tau_virtual_nm) + measurement_offset;
+        let estimate = self.estimator.update_with_wheel_torques(
+            frame,
+            &self.last_tau_virtual_nm,
+            &self.last_wheel_nm,
+        ) + measurement_offset;
         // The laws were designed at ψz = 0: the wheels push along the body's
         // heading, so positions, velocities and accelerations are seen in
         // the heading frame (the tilt angles already are).
@@ -185,6 +193,7 @@ impl ControlLoop {
             self.allocation.allocate(&tau)
         };
         self.last_tau_virtual_nm = if non_finite { Vector3::zeros() } else { tau };
+        self.last_wheel_nm = wheel_nm;
         TickOutput {
             estimate,
             tau_virtual_nm: raw,
