@@ -57,9 +57,10 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
     let kf = rms(EstimatorKind::Kalman);
     println!("RMS tilt estimation error: complementary {cf:.4} deg, Kalman {kf:.4} deg");
     assert!(kf < 0.7 * cf, "complementary {cf}, Kalman {kf}");
-    // Pinned figures (README).
-    assert!((cf - 0.266).abs() < 0.01, "{cf}");
-    assert!((kf - 0.109).abs() < 0.01, "{kf}");
+    // Pinned figures (README; with the accelerometer compensated for the
+    // IMU's acceleration, the default: 0.266 and 0.109 without).
+    assert!((cf - 0.265).abs() < 0.01, "{cf}");
+    assert!((kf - 0.111).abs() < 0.01, "{kf}");
 }
 
 /// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
