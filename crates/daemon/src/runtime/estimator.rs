@@ -173,7 +173,7 @@ struct ImuAccelEstimator {
     x_tilt: TiltAxisModel,
     y_tilt: TiltAxisModel,
     imu_position_body_m: Vector3<f64>,
-    /// The last tick's output (ψ, ψ̇), if any.
+    /// The last tick's attitude estimate (ψx, ψy, ψz) \[rad\], if any.
     last_psi_rad: Option<Vector3<f64>>,
     /// The IMU's velocity in the world at the last two ticks \[m/s\].
     last_imu_velocity_m_s: Option<Vector3<f64>>,
