@@ -21,7 +21,7 @@ use crate::runtime::assemble::{LoopChoices, MpcPlannerMode, build_law, build_loo
 use crate::runtime::command_bridge::CommandBridge;
 use crate::runtime::control_loop::{ControllerKind, Law};
 use crate::runtime::daemon_loop::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
-use crate::runtime::estimator::EstimatorKind;
+use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
 use crate::runtime::log::{LogHeader, LogThread};
 use crate::runtime::loop_record::LoopRecord;
 use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread, TelemetryFactory};
@@ -562,6 +562,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         mpc: loaded.config.mpc.clone(),
         // In real time the planner has its own thread.
         mpc_planner: MpcPlannerMode::Thread,
+        accel_compensation: AccelCompensation::default(),
     })
 }
 

@@ -4,7 +4,7 @@ use super::model::ModelArgs;
 use crate::design::gains_file::params_hash;
 use crate::runtime::assemble::{LoopChoices, MpcPlannerMode};
 use crate::runtime::control_loop::ControllerKind;
-use crate::runtime::estimator::EstimatorKind;
+use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
 use crate::sim::mcap_log::McapLogger;
 use crate::sim::plot::write_plots;
 use crate::sim::record::TickRecord;
@@ -60,6 +60,19 @@ pub enum SimAllocation {
     Qp,
 }
 
+/// The accelerometer's compensation on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SimAccelCompensation {
+    /// None: the specific force is taken for gravity (the thesis).
+    None,
+    /// The IMU's acceleration from the linear model (ball and lever arm).
+    Model,
+    /// The IMU's velocity (estimated ball velocity plus ω × p) differenced.
+    Velocity,
+    /// The model, corrected at low frequency by the differenced velocity.
+    Blend,
+}
+
 /// `bbr sim` arguments.
 #[derive(Debug, Args)]
 pub struct SimArgs {
@@ -110,6 +123,10 @@ pub struct SimArgs {
     /// How wheel torques beyond the motors' limit are handled.
     #[arg(long, value_enum, default_value = "clip")]
     allocation: SimAllocation,
+    /// How the attitude filters' accelerometer is compensated for the IMU's
+    /// own acceleration.
+    #[arg(long, value_enum, default_value = "blend")]
+    accel_compensation: SimAccelCompensation,
     /// The QP allocator's yaw weight relative to the tilt channels' (default
     /// 3: yaw kept first; 1: plain least squares; 1e-4: tilt first, yaw
     /// given up first).
@@ -243,6 +260,12 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             },
             mpc: loaded.config.mpc.clone(),
             mpc_planner: MpcPlannerMode::Inline,
+            accel_compensation: match args.accel_compensation {
+                SimAccelCompensation::None => AccelCompensation::None,
+                SimAccelCompensation::Model => AccelCompensation::Model,
+                SimAccelCompensation::Velocity => AccelCompensation::Velocity,
+                SimAccelCompensation::Blend => AccelCompensation::Blend,
+            },
         },
         profile,
         noise_name: match args.noise {

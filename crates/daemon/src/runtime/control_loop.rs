@@ -137,6 +137,8 @@ pub struct ControlLoop {
     torque_filter: Option<Fir<Vector3<f64>, 5>>,
     allocation: Allocation,
     last_tau_virtual_nm: Vector3<f64>,
+    /// The wheel torques allocated at the last tick (after the limit) \[N m\].
+    last_wheel_nm: Vector3<f64>,
     ticks: u64,
 }
 
@@ -155,6 +157,7 @@ impl ControlLoop {
             torque_filter: torque_filter.map(Fir::new),
             allocation,
             last_tau_virtual_nm: Vector3::zeros(),
+            last_wheel_nm: Vector3::zeros(),
             ticks: 0,
         }
     }
@@ -190,6 +193,7 @@ impl ControlLoop {
         self.estimator = pristine.estimator;
         self.torque_filter = pristine.torque_filter;
         self.last_tau_virtual_nm = Vector3::zeros();
+        self.last_wheel_nm = Vector3::zeros();
     }
 
     /// Restores the law in use to `pristine` (of the same controller;
@@ -205,6 +209,7 @@ impl ControlLoop {
     /// wheels.
     pub fn scale_applied_torque(&mut self, factor: f64) {
         self.last_tau_virtual_nm *= factor;
+        self.last_wheel_nm *= factor;
     }
 
     /// Replaces the control law in place (a controller switch at run time),
@@ -252,7 +257,11 @@ impl ControlLoop {
         measurement_offset: &StateVector,
     ) -> TickOutput {
         self.ticks += 1;
-        let estimate = self.estimator.update(frame, &self.last_tau_virtual_nm) + measurement_offset;
+        let estimate = self.estimator.update_with_wheel_torques(
+            frame,
+            &self.last_tau_virtual_nm,
+            &self.last_wheel_nm,
+        ) + measurement_offset;
         // The MPC plans in the world frame; its plan at this instant is the
         // reference the LQR tracks, its torques are fed forward.
         let (planned, tau_ff_nm) = match &mut self.law {
@@ -294,6 +303,7 @@ impl ControlLoop {
             self.allocation.allocate(&tau)
         };
         self.last_tau_virtual_nm = if non_finite { Vector3::zeros() } else { tau };
+        self.last_wheel_nm = wheel_nm;
         TickOutput {
             estimate,
             tau_virtual_nm: raw,
