@@ -3,16 +3,21 @@
 //! `Supervisor`), then the record handed to telemetry and to the log's
 //! queue. The frames are recorded beforehand from the simulated robot, so
 //! the plant's own integration is not in the figure. Target: under 5 µs.
+//! (The publishing thread drains the telemetry queue; at criterion's pace,
+//! far above 200 Hz, a full queue drops samples, which costs no more.)
 
 use bbr_daemon::commands::model::Loaded;
 use bbr_daemon::commands::run::build_supervisor;
 use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
 use bbr_daemon::runtime::assemble::LoopChoices;
+use bbr_daemon::runtime::daemon_loop::{RecordSink, TelemetrySink};
 use bbr_daemon::runtime::estimator::EstimatorKind;
 use bbr_daemon::runtime::frame::SensorFrame;
 use bbr_daemon::runtime::link::RobotLink;
+use bbr_daemon::runtime::log::{LogHeader, LogThread};
 use bbr_daemon::runtime::loop_record::{LinkStatus, TickTiming};
 use bbr_daemon::runtime::supervisor::{DaemonCommand, Supervisor};
+use bbr_daemon::runtime::telemetry_port::TelemetryPort;
 use bbr_daemon::runtime::virtual_link::VirtualLink;
 use bbr_daemon::sim::robot::SimRobot;
 use bbr_plant::BallBot;
@@ -20,8 +25,24 @@ use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::time::Duration;
 
 const FRAMES: usize = 2000;
+
+fn header(estimator: EstimatorKind) -> LogHeader {
+    LogHeader::new(
+        "bench".into(),
+        EMBEDDED_NAME.into(),
+        EMBEDDED_CONFIG.into(),
+        bbr_plant::Kinematics::Physical,
+        SensorProfile::thesis(),
+        LoopChoices {
+            estimator,
+            ..LoopChoices::default()
+        },
+        200.0,
+    )
+}
 
 fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, LinkStatus)>)> {
     let config = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).ok()?;
@@ -82,6 +103,40 @@ fn tick(c: &mut Criterion) {
                 black_box(sup.tick(t_ns, frame, status, &TickTiming::default()))
             })
         });
+        // The whole tick as the loop runs it: the supervised tick, then the
+        // telemetry sample into its queue (a thread publishes it over
+        // iceoryx2) and the record into the log's queue, both drained by
+        // their threads as in the daemon.
+        let instance = format!("bench{}-{}", std::process::id(), estimator.name());
+        let (Ok((port, mut telemetry)), Some(dir)) = (
+            TelemetryPort::start(&instance),
+            std::env::temp_dir().to_str().map(String::from),
+        ) else {
+            return;
+        };
+        let log_path = std::path::Path::new(&dir).join(format!("{instance}.mcap"));
+        let Ok((log, mut queue)) =
+            LogThread::start(&log_path, header(estimator), 4096, Duration::from_secs(1))
+        else {
+            return;
+        };
+        group.bench_function(
+            format!("whole tick with telemetry and log ({})", estimator.name()),
+            |b| {
+                b.iter(|| {
+                    let (frame, status) = &frames[i % FRAMES];
+                    i += 1;
+                    t_ns += 5_000_000;
+                    let r = sup.tick(t_ns, frame, status, &TickTiming::default());
+                    TelemetrySink::publish(&mut telemetry, &r);
+                    RecordSink::push(&mut queue, &r);
+                    black_box(r.command_nm)
+                })
+            },
+        );
+        let _ = port.stop();
+        let _ = log.finish();
+        let _ = std::fs::remove_file(&log_path);
     }
     group.finish();
 }
