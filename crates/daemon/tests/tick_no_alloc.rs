@@ -28,52 +28,13 @@ use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_telemetry::{Command, CommandClient, ControllerCode, TelemetrySubscriber};
 use nalgebra::Vector3;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static CALLS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note() {
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = CALLS.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-// SAFETY: forwards every call to `System` unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: the caller's contract.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: the caller's contract.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: the caller's contract.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        note();
-        // SAFETY: the caller's contract.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+mod alloc_common;
 
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static ALLOCATOR: alloc_common::Counting = alloc_common::Counting;
 
 /// The virtual robot, with a NaN from the gyro at ticks 240 and 241 (1.2 s).
 struct Glitchy {
@@ -206,7 +167,7 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
         &mut stats,
         |r| {
             if r.tick == 20 {
-                COUNTING.with(|c| c.set(true));
+                alloc_common::count(true);
             }
             faulted |= r.mode == Mode::Fault;
             if modes.len() < modes.capacity() {
@@ -214,8 +175,8 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
             }
         },
     );
-    COUNTING.with(|c| c.set(false));
-    let calls = CALLS.with(|c| c.get());
+    alloc_common::count(false);
+    let calls = alloc_common::calls();
     let verdicts = client.join().unwrap();
     let mut received = 0;
     while let Ok(Some(_)) = subscriber.receive() {
