@@ -15,12 +15,12 @@
 //! millisecond of its arrival and takes effect at the loop's next tick.
 
 use std::fmt;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::Result;
+
+use super::port_thread::PortThread;
 use bbr_telemetry::{
     Command, CommandResponse, CommandServer, IncomingCommand, IpcConfig, REASON_LEN,
 };
@@ -177,9 +177,7 @@ pub struct BridgeStats {
 /// The bridge thread: stops and joins it on [`CommandBridge::stop`] or drop.
 #[derive(Debug)]
 pub struct CommandBridge {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<BridgeStats>>,
-    service: String,
+    thread: PortThread<BridgeStats>,
 }
 
 impl CommandBridge {
@@ -204,53 +202,29 @@ impl CommandBridge {
     ) -> Result<(CommandBridge, LoopCommands)> {
         let (req_tx, req_rx) = rtrb::RingBuffer::new(QUEUE_LEN);
         let (ans_tx, ans_rx) = rtrb::RingBuffer::new(QUEUE_LEN);
-        let stop = Arc::new(AtomicBool::new(false));
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let instance = instance.to_owned();
         let config = config.clone();
-        let thread_stop = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("bbr-commands".into())
-            .spawn(move || {
-                // The server is not `Send`: it is made here, on its thread.
-                let server = match CommandServer::create_with_config(&instance, &config) {
-                    Ok(server) => {
-                        let _ = ready_tx.send(Ok(server.service().to_owned()));
-                        server
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return BridgeStats::default();
-                    }
-                };
-                Bridge {
-                    server,
-                    to_loop: req_tx,
-                    from_loop: ans_rx,
-                    waiting: Vec::with_capacity(QUEUE_LEN),
-                    next_id: 0,
-                    stats: BridgeStats::default(),
-                }
-                .run(&thread_stop)
+        // The server is not `Send`: it is made on its thread.
+        let open = move || {
+            CommandServer::create_with_config(&instance, &config).map(|server| {
+                let service = server.service().to_owned();
+                (server, service)
             })
-            .context("cannot start the command bridge thread")?;
-        let service = match ready_rx.recv() {
-            Ok(Ok(service)) => service,
-            Ok(Err(e)) => {
-                let _ = thread.join();
-                return Err(anyhow::Error::new(e).context("cannot start the command bridge"));
-            }
-            Err(_) => {
-                let _ = thread.join();
-                return Err(anyhow!("the command bridge thread ended at start"));
-            }
         };
+        let run = move |server: CommandServer, stop: &AtomicBool| {
+            Bridge {
+                server,
+                to_loop: req_tx,
+                from_loop: ans_rx,
+                waiting: Vec::with_capacity(QUEUE_LEN),
+                next_id: 0,
+                stats: BridgeStats::default(),
+            }
+            .run(stop)
+        };
+        let thread = PortThread::spawn("bbr-commands", "the command bridge", open, run)?;
         Ok((
-            CommandBridge {
-                stop,
-                thread: Some(thread),
-                service,
-            },
+            CommandBridge { thread },
             LoopCommands {
                 requests: req_rx,
                 answers: ans_tx,
@@ -260,7 +234,7 @@ impl CommandBridge {
 
     /// The service name.
     pub fn service(&self) -> &str {
-        &self.service
+        self.thread.service()
     }
 
     /// Stops the thread (commands still waiting are refused) and returns
@@ -268,20 +242,8 @@ impl CommandBridge {
     ///
     /// # Errors
     /// The thread panicked.
-    pub fn stop(mut self) -> Result<BridgeStats> {
-        self.stop_thread()
-            .ok_or_else(|| anyhow!("the command bridge thread panicked"))
-    }
-
-    fn stop_thread(&mut self) -> Option<BridgeStats> {
-        self.stop.store(true, Ordering::Relaxed);
-        self.thread.take().and_then(|t| t.join().ok())
-    }
-}
-
-impl Drop for CommandBridge {
-    fn drop(&mut self) {
-        self.stop_thread();
+    pub fn stop(self) -> Result<BridgeStats> {
+        self.thread.stop()
     }
 }
 
@@ -298,7 +260,7 @@ struct Bridge {
 
 impl Bridge {
     fn run(mut self, stop: &AtomicBool) -> BridgeStats {
-        while !stop.load(Ordering::Relaxed) {
+        while !stop.load(Ordering::Acquire) {
             self.step();
             std::thread::sleep(POLL_PERIOD);
         }

@@ -17,6 +17,7 @@ pub mod loop_thread;
 pub mod mpc;
 pub mod mpc_thread;
 pub mod pacer;
+pub mod port_thread;
 pub mod reference_plan;
 pub mod replay;
 pub mod rt_setup;

@@ -13,14 +13,13 @@
 //! 200 Hz before the loop has to drop a sample (counted, never waited for).
 //! On stop, the thread publishes what is still queued before it ends.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::Result;
 use bbr_telemetry::{FAULT_DETAIL_LEN, FaultCode, IpcConfig, TelemetryPublisher, TelemetrySample};
 
+use super::port_thread::PortThread;
 use super::safety::{FaultReason, Mode};
 
 /// How often the publishing thread empties the queue.
@@ -70,9 +69,7 @@ pub struct TelemetryStats {
 /// drop.
 #[derive(Debug)]
 pub struct TelemetryPort {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<TelemetryStats>>,
-    service: String,
+    thread: PortThread<TelemetryStats>,
 }
 
 impl TelemetryPort {
@@ -96,68 +93,43 @@ impl TelemetryPort {
         config: &IpcConfig,
     ) -> Result<(TelemetryPort, LoopTelemetry)> {
         let (tx, mut rx) = rtrb::RingBuffer::<TelemetrySample>::new(QUEUE_LEN);
-        let stop = Arc::new(AtomicBool::new(false));
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let instance = instance.to_owned();
         let config = config.clone();
-        let thread_stop = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("bbr-telemetry".into())
-            .spawn(move || {
-                // The publisher is not `Send`: it is made here, on its thread.
-                let mut publisher = match TelemetryPublisher::create_with_config(&instance, &config)
-                {
-                    Ok(p) => {
-                        let _ = ready_tx.send(Ok(p.service().to_owned()));
-                        p
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return TelemetryStats::default();
-                    }
-                };
-                let mut stats = TelemetryStats::default();
-                loop {
-                    // Read the flag first: what the loop queued before
-                    // stopping is then published below.
-                    let stopping = thread_stop.load(Ordering::Acquire) || rx.is_abandoned();
-                    while let Ok(sample) = rx.pop() {
-                        match publisher.publish(&sample) {
-                            Ok(()) => stats.published += 1,
-                            Err(e) => {
-                                stats.errors += 1;
-                                if stats.first_error.is_none() {
-                                    let text = e.to_string();
-                                    eprintln!("bbr: telemetry: {text}");
-                                    stats.first_error = Some(text);
-                                }
+        // The publisher is not `Send`: it is made on its thread.
+        let open = move || {
+            TelemetryPublisher::create_with_config(&instance, &config).map(|p| {
+                let service = p.service().to_owned();
+                (p, service)
+            })
+        };
+        let run = move |mut publisher: TelemetryPublisher, stop: &AtomicBool| {
+            let mut stats = TelemetryStats::default();
+            loop {
+                // Read the flag first: what the loop queued before
+                // stopping is then published below.
+                let stopping = stop.load(Ordering::Acquire) || rx.is_abandoned();
+                while let Ok(sample) = rx.pop() {
+                    match publisher.publish(&sample) {
+                        Ok(()) => stats.published += 1,
+                        Err(e) => {
+                            stats.errors += 1;
+                            if stats.first_error.is_none() {
+                                let text = e.to_string();
+                                eprintln!("bbr: telemetry: {text}");
+                                stats.first_error = Some(text);
                             }
                         }
                     }
-                    if stopping {
-                        return stats;
-                    }
-                    std::thread::sleep(POLL_PERIOD);
                 }
-            })
-            .context("cannot start the telemetry thread")?;
-        let service = match ready_rx.recv() {
-            Ok(Ok(service)) => service,
-            Ok(Err(e)) => {
-                let _ = thread.join();
-                return Err(anyhow::Error::new(e).context("cannot start telemetry"));
-            }
-            Err(_) => {
-                let _ = thread.join();
-                return Err(anyhow!("the telemetry thread ended at start"));
+                if stopping {
+                    return stats;
+                }
+                std::thread::sleep(POLL_PERIOD);
             }
         };
+        let thread = PortThread::spawn("bbr-telemetry", "telemetry", open, run)?;
         Ok((
-            TelemetryPort {
-                stop,
-                thread: Some(thread),
-                service,
-            },
+            TelemetryPort { thread },
             LoopTelemetry {
                 queue: tx,
                 dropped: 0,
@@ -167,7 +139,7 @@ impl TelemetryPort {
 
     /// The service name.
     pub fn service(&self) -> &str {
-        &self.service
+        self.thread.service()
     }
 
     /// Publishes what is still queued, stops the thread and returns what it
@@ -175,20 +147,8 @@ impl TelemetryPort {
     ///
     /// # Errors
     /// The thread panicked.
-    pub fn stop(mut self) -> Result<TelemetryStats> {
-        self.stop_thread()
-            .ok_or_else(|| anyhow!("the telemetry thread panicked"))
-    }
-
-    fn stop_thread(&mut self) -> Option<TelemetryStats> {
-        self.stop.store(true, Ordering::Release);
-        self.thread.take().and_then(|t| t.join().ok())
-    }
-}
-
-impl Drop for TelemetryPort {
-    fn drop(&mut self) {
-        self.stop_thread();
+    pub fn stop(self) -> Result<TelemetryStats> {
+        self.thread.stop()
     }
 }
 
