@@ -4,12 +4,12 @@
 //! `cargo run --release --example chapter5_spectra`
 
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
-use bbr_daemon::sim::spectrum::{band_power_above, power_spectrum, write_spectra_svg};
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::LoopChoices;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_tools::spectrum::{band_power_above, power_spectrum, write_spectra_svg};
 
 fn main() -> anyhow::Result<()> {
     let config = Config::load_or_embedded(None)?;
@@ -40,6 +40,10 @@ fn main() -> anyhow::Result<()> {
             profile: SensorProfile::thesis(),
             noise_name: "thesis".into(),
             seed: 1,
+            safety: bbr_robot::safety::SafetyLimits::default(),
+            reference: bbr_robot::settings::ReferenceConfig::default()
+                .limits()
+                .expect("the default reference limits"),
         };
         let mut tau = Vec::new();
         let s = run(&setup, &scenario, |r| tau.push(r.tau_command_nm[0]))?;

@@ -3,12 +3,12 @@
 //! `cargo run --release --example estimator_errors`
 
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
 
 fn main() -> anyhow::Result<()> {
     let config = Config::load_or_embedded(None)?;
@@ -30,6 +30,10 @@ fn main() -> anyhow::Result<()> {
             profile: SensorProfile::thesis(),
             noise_name: "thesis".into(),
             seed: 1,
+            safety: bbr_robot::safety::SafetyLimits::default(),
+            reference: bbr_robot::settings::ReferenceConfig::default()
+                .limits()
+                .expect("the default reference limits"),
         };
         let scenario = Scenario::new(
             ScenarioKind::Station,

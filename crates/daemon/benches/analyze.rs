@@ -3,9 +3,9 @@
 //! (target: under 5 s on this 2-core machine).
 
 use bbr_core::siso::design::SisoSpec;
-use bbr_daemon::analyze::{Axis, BodyRule, Controller, Nominal, Parameter, SweepSpec, run_sweep};
-use bbr_daemon::design::lqr::LqrConfig;
 use bbr_plant::{Kinematics, RobotConfig, RobotParams};
+use bbr_robot::lqr_design::LqrConfig;
+use bbr_tools::analyze::{Axis, BodyRule, Controller, Nominal, Parameter, SweepSpec, run_sweep};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 

@@ -7,9 +7,9 @@
 use bbr_core::control::StateVector;
 use bbr_core::mpc::{MpcPlanner, PLANAR_STATES, ReferencePreview};
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::mpc::planner_for;
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
 use bbr_plant::{BallBot, Kinematics};
+use bbr_robot::mpc::planner_for;
+use bbr_sim::scenario::{Scenario, ScenarioKind};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Instant;

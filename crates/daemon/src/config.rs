@@ -1,11 +1,10 @@
 //! The configuration file (`config/robot.toml`): its sections, loading, and
 //! errors that name the file, the field and the rule.
 
-use crate::daemon_config::{
-    ControllerSection, LoggingSection, RealtimeSection, SafetySection, TelemetrySection,
-};
-use crate::design::lqr::LqrConfig;
+use crate::daemon_config::{LoggingSection, RealtimeSection, TelemetrySection};
 use bbr_plant::{ConfigError, ModelConfig, RobotConfig, RobotParams};
+use bbr_robot::lqr_design::LqrConfig;
+use bbr_robot::settings::{ControllerSection, ReferenceConfig, SafetySection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -34,7 +33,7 @@ pub struct Config {
     pub reference: ReferenceConfig,
     /// `[mpc]`: the model-predictive position controller (`--controller mpc`).
     #[serde(default)]
-    pub mpc: crate::runtime::mpc::MpcConfig,
+    pub mpc: bbr_robot::mpc::MpcConfig,
     /// `[serial]`: the robot's serial links (`bbr run`), as `bbr_io::IoConfig`
     /// (`[serial.imu]`, `[serial.motors]`); absent in simulation.
     #[serde(default)]
@@ -54,63 +53,6 @@ pub struct Config {
     /// `[telemetry]`: shared-memory telemetry and commands.
     #[serde(default)]
     pub telemetry: TelemetrySection,
-}
-
-/// The `[reference]` section: the 4th-order reference generator's limits
-/// (Sec. 4.4.4: 1 m/s and 4 m/s²; the jerk and snap limits are bbr's).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct ReferenceConfig {
-    /// Maximum speed \[m/s\].
-    pub velocity_m_s: f64,
-    /// Maximum acceleration \[m/s²\].
-    pub acceleration_m_s2: f64,
-    /// Maximum jerk \[m/s³\].
-    pub jerk_m_s3: f64,
-    /// Maximum snap \[m/s⁴\].
-    pub snap_m_s4: f64,
-}
-
-impl Default for ReferenceConfig {
-    fn default() -> Self {
-        Self {
-            velocity_m_s: 1.0,
-            acceleration_m_s2: 0.8,
-            jerk_m_s3: 50.0,
-            snap_m_s4: 1000.0,
-        }
-    }
-}
-
-impl ReferenceConfig {
-    /// The limits, or the first that is not positive and finite.
-    pub fn limits(&self) -> Result<bbr_core::reference::ReferenceLimits, ConfigError> {
-        for (field, v) in [
-            ("velocity_m_s", self.velocity_m_s),
-            ("acceleration_m_s2", self.acceleration_m_s2),
-            ("jerk_m_s3", self.jerk_m_s3),
-            ("snap_m_s4", self.snap_m_s4),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError::Invalid {
-                    field: format!("reference.{field}"),
-                    value: format!("{v}"),
-                    rule: "must be positive and finite".into(),
-                });
-            }
-        }
-        bbr_core::reference::ReferenceLimits::new(
-            self.velocity_m_s,
-            self.acceleration_m_s2,
-            self.jerk_m_s3,
-            self.snap_m_s4,
-        )
-        .map_err(|e| ConfigError::Invalid {
-            field: "reference".into(),
-            value: String::new(),
-            rule: e.to_string(),
-        })
-    }
 }
 
 /// A configuration that cannot be used.
@@ -142,7 +84,7 @@ pub enum LoadError {
         /// The file.
         origin: String,
         /// The field and the rule.
-        error: crate::design::lqr::LqrConfigError,
+        error: bbr_robot::lqr_design::LqrConfigError,
     },
     /// A value of the `[mpc]` section breaks a rule.
     #[error("{origin}: {error}")]
@@ -150,7 +92,7 @@ pub enum LoadError {
         /// The file.
         origin: String,
         /// The field and the rule.
-        error: crate::runtime::mpc::MpcConfigError,
+        error: bbr_robot::mpc::MpcConfigError,
     },
     /// A value of the `[serial]` section breaks a rule.
     #[error("{origin}: serial.{error}")]
@@ -281,7 +223,7 @@ mod tests {
         assert_eq!(c.robot, RobotConfig::thesis());
         assert_eq!(c.model, ModelConfig::default());
         assert_eq!(c.lqr, LqrConfig::default());
-        assert_eq!(c.mpc, crate::runtime::mpc::MpcConfig::default());
+        assert_eq!(c.mpc, bbr_robot::mpc::MpcConfig::default());
     }
 
     #[test]

@@ -1,18 +1,17 @@
 //! # bbr-daemon
 //!
-//! The `bbr` command: it wires the crates together. It loads the
-//! configuration, and runs the offline tools (`bbr model ...`) and, as the
-//! project grows, the simulator and the daemon on the robot.
+//! The `bbr` command and the daemon on the robot: the threads and ports
+//! around the robot's tick (real-time loop thread, serial link, MCAP log
+//! thread, iceoryx2 telemetry and commands, the MPC's planner thread),
+//! replay, the configuration file, and the command line, whose modules
+//! parse arguments and call the libraries.
 //!
-//! Belongs here: command-line parsing, configuration files, output formats,
-//! and the wiring of core, plant and io. Does not belong here: physics (in
-//! `bbr-plant`), control mathematics (in `bbr-core`) or wire protocols (in
-//! `bbr-io`).
+//! Belongs here: threads, ports, the CLI. Does not belong here: the tick
+//! (`bbr-robot`), the simulated robot (`bbr-sim`), the log format
+//! (`bbr-log`), offline tools (`bbr-tools`), physics (`bbr-plant`), control
+//! mathematics (`bbr-core`), wire protocols (`bbr-io`).
 
-pub mod analyze;
 pub mod commands;
 pub mod config;
 pub mod daemon_config;
-pub mod design;
 pub mod runtime;
-pub mod sim;

@@ -8,13 +8,13 @@
 use bbr_core::control::AllocationMethod;
 use bbr_core::control::qp_allocate::{DEFAULT_YAW_WEIGHT, TILT_FIRST_YAW_WEIGHT};
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::control_loop::ControllerKind;
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
 
 /// Whether the LQR recovers from `tilt_deg` of initial pitch with `allocation`.
 fn recovers(config: &Config, allocation: AllocationMethod, tilt_deg: f64) -> bool {
@@ -31,6 +31,10 @@ fn recovers(config: &Config, allocation: AllocationMethod, tilt_deg: f64) -> boo
         profile: SensorProfile::off(),
         noise_name: "off".into(),
         seed: 1,
+        safety: bbr_robot::safety::SafetyLimits::default(),
+        reference: bbr_robot::settings::ReferenceConfig::default()
+            .limits()
+            .expect("the default reference limits"),
     };
     let mut sc = Scenario::new(
         ScenarioKind::InverseStep,

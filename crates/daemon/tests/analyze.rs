@@ -3,15 +3,15 @@
 //! pinned at bbr's figure) and with the physical one.
 
 use bbr_core::siso::design::SisoSpec;
-use bbr_daemon::analyze::sweep::evaluate_point;
-use bbr_daemon::analyze::thesis::{ThesisOptions, run_study, summarize_grid, summarize_line};
-use bbr_daemon::analyze::worst_case::{PlantForm, StepOptions, inverse_step};
-use bbr_daemon::analyze::{
+use bbr_plant::{Kinematics, RobotConfig, RobotParams};
+use bbr_robot::lqr_design::LqrConfig;
+use bbr_tools::analyze::sweep::evaluate_point;
+use bbr_tools::analyze::thesis::{ThesisOptions, run_study, summarize_grid, summarize_line};
+use bbr_tools::analyze::worst_case::{PlantForm, StepOptions, inverse_step};
+use bbr_tools::analyze::{
     Axis, BodyRule, Controller, Nominal, Parameter, Rules, Sweep, SweepSpec, params, report,
     run_sweep,
 };
-use bbr_daemon::design::lqr::LqrConfig;
-use bbr_plant::{Kinematics, RobotConfig, RobotParams};
 use std::process::Command;
 
 fn base() -> RobotParams {
@@ -101,7 +101,7 @@ fn lqr_sec_6_2_with_the_thesis_kinematics() {
     assert!(sum.gain_margin_infinite);
     // α: stable up to about 87° (Fig. 6.7); bbr's bisection: 86.86°.
     let b = base();
-    let edge = bbr_daemon::analyze::sweep::stability_boundary(
+    let edge = bbr_tools::analyze::sweep::stability_boundary(
         &b,
         &n,
         c,
@@ -154,7 +154,7 @@ fn siso_sec_6_3_with_the_thesis_kinematics() {
     let tall = summarize_grid(&l_line(&n, c, 25.0, 0.9, 1.2));
     assert_eq!(tall.unstable_with_stable_balancing, 0.0);
     // α up to about 88° (Fig. 6.15); bbr: 88.39°.
-    let edge = bbr_daemon::analyze::sweep::stability_boundary(
+    let edge = bbr_tools::analyze::sweep::stability_boundary(
         &base(),
         &n,
         c,

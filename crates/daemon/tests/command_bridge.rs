@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use bbr_daemon::runtime::command_bridge::{CommandBridge, LoopCommands, Reason, Verdict};
-use bbr_daemon::runtime::safety::FaultReason;
 use bbr_daemon::runtime::telemetry_port::{TelemetryPort, set_fault};
+use bbr_robot::safety::FaultReason;
 use bbr_telemetry::{
     Command, CommandClient, CommandError, CommandRequest, CommandResponse, Mode, TelemetrySample,
     TelemetrySubscriber,

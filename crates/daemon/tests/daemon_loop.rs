@@ -5,21 +5,21 @@
 use bbr_daemon::commands::model::Loaded;
 use bbr_daemon::commands::run::build_supervisor;
 use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
-use bbr_daemon::runtime::assemble::{LoopChoices, build_loop};
-use bbr_daemon::runtime::clock::Clock;
-use bbr_daemon::runtime::daemon_loop::{
-    CommandSource, LoopEnd, LoopSettings, Ports, RecordSink, TelemetrySink, run_loop,
-};
-use bbr_daemon::runtime::loop_record::LoopRecord;
-use bbr_daemon::runtime::pacer::{Pacer, SimPacer};
-use bbr_daemon::runtime::safety::{FaultReason, Mode};
-use bbr_daemon::runtime::supervisor::{DaemonCommand, Supervisor, Verdict};
-use bbr_daemon::runtime::timing_stats::TimingStats;
-use bbr_daemon::runtime::virtual_link::{Injection, VirtualLink};
-use bbr_daemon::sim::robot::SimRobot;
 use bbr_plant::BallBot;
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::{LoopChoices, build_loop};
+use bbr_robot::clock::Clock;
+use bbr_robot::driver::{
+    CommandSource, LoopEnd, LoopSettings, Ports, RecordSink, TelemetrySink, run_loop,
+};
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::pacer::{Pacer, SimPacer};
+use bbr_robot::safety::{FaultReason, Mode};
+use bbr_robot::supervisor::{DaemonCommand, Supervisor, Verdict};
+use bbr_robot::timing_stats::TimingStats;
+use bbr_sim::robot::SimRobot;
+use bbr_sim::virtual_link::{Injection, VirtualLink};
 use nalgebra::Vector3;
 use std::cell::Cell;
 use std::rc::Rc;
@@ -74,7 +74,7 @@ fn setup(seed: u64) -> (Loaded, Supervisor, VirtualLink) {
 
 fn on_truth() -> LoopChoices {
     LoopChoices {
-        estimator: bbr_daemon::runtime::estimator::EstimatorKind::Truth,
+        estimator: bbr_robot::estimator::EstimatorKind::Truth,
         ..LoopChoices::default()
     }
 }
@@ -140,8 +140,8 @@ fn run(
         each: F,
         tick: u64,
     }
-    impl<F: FnMut(u64, &mut VirtualLink)> bbr_daemon::runtime::link::RobotLink for Hooked<'_, F> {
-        fn sense(&mut self) -> bbr_daemon::runtime::frame::SensorFrame {
+    impl<F: FnMut(u64, &mut VirtualLink)> bbr_robot::link::RobotLink for Hooked<'_, F> {
+        fn sense(&mut self) -> bbr_robot::frame::SensorFrame {
             (self.each)(self.tick, self.link);
             self.tick += 1;
             self.link.sense()
@@ -149,7 +149,7 @@ fn run(
         fn actuate(&mut self, wheel_nm: &Vector3<f64>) {
             self.link.actuate(wheel_nm)
         }
-        fn status(&mut self) -> bbr_daemon::runtime::loop_record::LinkStatus {
+        fn status(&mut self) -> bbr_robot::loop_record::LinkStatus {
             self.link.status()
         }
     }
@@ -413,13 +413,13 @@ fn commands_are_answered_in_their_tick_with_reasons() {
         at: vec![
             (
                 10,
-                DaemonCommand::Controller(bbr_daemon::runtime::control_loop::ControllerKind::Siso),
+                DaemonCommand::Controller(bbr_robot::control_loop::ControllerKind::Siso),
             ),
             (20, DaemonCommand::Disarm),
             (21, DaemonCommand::Goto { x_m: 1.0, y_m: 0.0 }),
             (
                 22,
-                DaemonCommand::Controller(bbr_daemon::runtime::control_loop::ControllerKind::Siso),
+                DaemonCommand::Controller(bbr_robot::control_loop::ControllerKind::Siso),
             ),
             (23, DaemonCommand::Reset),
             (24, DaemonCommand::Arm),
@@ -459,7 +459,7 @@ fn commands_are_answered_in_their_tick_with_reasons() {
     assert_eq!(cap.published[20].command_nm, Vector3::zeros());
     assert_eq!(
         cap.published[22].controller,
-        bbr_daemon::runtime::control_loop::ControllerKind::Siso
+        bbr_robot::control_loop::ControllerKind::Siso
     );
     assert_eq!(cap.published[24].mode, Mode::Balancing);
     let x = link.robot().state();

@@ -2,9 +2,9 @@
 
 use bbr_core::siso::design::SisoSpec;
 use bbr_daemon::config::Config;
-use bbr_daemon::design::check::{Report, check_lqr, check_siso};
-use bbr_daemon::design::lqr::LqrConfig;
 use bbr_plant::{BallBot, Kinematics};
+use bbr_robot::lqr_design::LqrConfig;
+use bbr_tools::design::check::{Report, check_lqr, check_siso};
 use std::process::Command;
 
 fn model(kin: Kinematics) -> BallBot {
@@ -139,7 +139,7 @@ fn gains_command_writes_a_loadable_file_and_json() {
     assert!(v["residual"].as_f64().unwrap() < 1e-10);
     assert!((v["k"][0][4].as_f64().unwrap() + 4.1350).abs() < 1e-4);
     let text = std::fs::read_to_string(&path).unwrap();
-    let file: bbr_daemon::design::gains_file::GainsFile = toml::from_str(&text).unwrap();
+    let file: bbr_tools::design::gains_file::GainsFile = toml::from_str(&text).unwrap();
     assert_eq!(file.design.kinematics, Kinematics::Thesis);
     assert_eq!(file.design.lqr.rho, 0.25);
     assert!(file.design.params_hash.starts_with("sha256:"));

@@ -3,14 +3,14 @@
 
 use bbr_core::estimate::{Odometry, OdometryGeometry};
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
-use bbr_daemon::sim::spectrum::{band_power_above, power_spectrum};
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::torque::decoupling_matrix;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_tools::spectrum::{band_power_above, power_spectrum};
 use nalgebra::Vector3;
 
 fn setup(choices: LoopChoices, profile: SensorProfile) -> SimSetup {
@@ -23,6 +23,10 @@ fn setup(choices: LoopChoices, profile: SensorProfile) -> SimSetup {
         profile,
         noise_name: "thesis".into(),
         seed: 1,
+        safety: bbr_robot::safety::SafetyLimits::default(),
+        reference: bbr_robot::settings::ReferenceConfig::default()
+            .limits()
+            .expect("the default reference limits"),
     }
 }
 

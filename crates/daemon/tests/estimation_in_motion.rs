@@ -3,13 +3,13 @@
 //! which takes the specific force for gravity.
 
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::estimator::{AccelCompensation, EstimatorKind};
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
-use bbr_daemon::sim::summary::Summary;
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_sim::summary::Summary;
 
 fn simulate(
     estimator: EstimatorKind,
@@ -42,6 +42,10 @@ fn simulate(
         profile: SensorProfile::named(noise).unwrap(),
         noise_name: noise.into(),
         seed: 1,
+        safety: bbr_robot::safety::SafetyLimits::default(),
+        reference: bbr_robot::settings::ReferenceConfig::default()
+            .limits()
+            .expect("the default reference limits"),
     };
     run(&setup, &sc, |_| {}).unwrap()
 }

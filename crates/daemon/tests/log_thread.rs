@@ -5,13 +5,14 @@
 
 mod log_common;
 
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::log::messages::TOPICS;
-use bbr_daemon::runtime::log::thread::DEFAULT_FLUSH_INTERVAL;
-use bbr_daemon::runtime::log::{LogFile, LogThread};
-use bbr_daemon::runtime::loop_record::LoopRecord;
+use bbr_daemon::runtime::log_thread::DEFAULT_FLUSH_INTERVAL;
+use bbr_daemon::runtime::log_thread::LogThread;
 use bbr_daemon::runtime::replay::replay_file;
-use bbr_daemon::runtime::safety::{FaultReason, Mode};
+use bbr_log::LogFile;
+use bbr_log::messages::TOPICS;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::safety::{FaultReason, Mode};
 use log_common::{SimLoop, out_dir};
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -19,7 +20,7 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn read_all(path: &Path) -> (Vec<LoopRecord>, bbr_daemon::runtime::log::Recovery) {
+fn read_all(path: &Path) -> (Vec<LoopRecord>, bbr_log::Recovery) {
     let log = LogFile::open(path).unwrap();
     let mut out = Vec::new();
     let rec = log.for_each_record(|r| out.push(*r)).unwrap();

@@ -1,8 +1,8 @@
 //! The LQR designs of Sec. 4.3 and 5.1 (issue: control design, must-show 3 and 5).
 
 use bbr_daemon::config::Config;
-use bbr_daemon::design::lqr::{LqrConfig, Weighted, design};
 use bbr_plant::{BallBot, Kinematics};
+use bbr_robot::lqr_design::{LqrConfig, Weighted, design};
 use nalgebra::Complex;
 
 fn model(kin: Kinematics) -> BallBot {

@@ -8,15 +8,15 @@
 //! the set point. Figures are printed with `--nocapture`.
 
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::control_loop::ControllerKind;
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::sim::run::{SimSetup, run};
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
-use bbr_daemon::sim::summary::Summary;
 use bbr_plant::Kinematics;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::torque::decoupling_matrix;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_sim::summary::Summary;
 use nalgebra::Vector3;
 
 struct Run {
@@ -43,6 +43,10 @@ fn run_move(config: &Config, controller: ControllerKind) -> Run {
         profile: SensorProfile::off(),
         noise_name: "off".into(),
         seed: 1,
+        safety: bbr_robot::safety::SafetyLimits::default(),
+        reference: bbr_robot::settings::ReferenceConfig::default()
+            .limits()
+            .expect("the default reference limits"),
     };
     let scenario = Scenario::new(
         ScenarioKind::Move,

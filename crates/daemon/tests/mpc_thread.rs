@@ -13,14 +13,14 @@
 use bbr_core::mpc::ReferencePreview;
 use bbr_core::mpc::{MpcError, MpcSettings, Plan};
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::{LoopChoices, build_mpc_loop};
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::runtime::mpc::{PlanSolver, PlanSource, PlannerInput, planner_for};
 use bbr_daemon::runtime::mpc_thread::{MpcThread, MpcThreadSettings};
-use bbr_daemon::sim::robot::SimRobot;
-use bbr_daemon::sim::scenario::{Scenario, ScenarioKind};
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::{BallBot, Kinematics};
+use bbr_robot::assemble::{LoopChoices, build_mpc_loop};
+use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::mpc::{PlanSolver, PlanSource, PlannerInput, planner_for};
+use bbr_sim::robot::SimRobot;
+use bbr_sim::scenario::{Scenario, ScenarioKind};
 use std::time::{Duration, Instant};
 
 /// A solver slowed down on purpose: `delay` per solve, `stall` on solve
@@ -81,7 +81,10 @@ fn the_loop_keeps_its_period_while_the_solver_is_slow() {
         &config.lqr,
         &choices,
         &profile,
-        PlanSource::Thread(link, None),
+        PlanSource::Thread(Box::new(bbr_daemon::runtime::mpc_thread::ThreadPlans {
+            link,
+            thread: None,
+        })),
     )
     .unwrap();
     let rate = config.lqr.loop_rate_hz;

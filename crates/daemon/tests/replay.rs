@@ -5,14 +5,15 @@
 
 mod log_common;
 
-use bbr_daemon::runtime::assemble::LoopChoices;
-use bbr_daemon::runtime::control_loop::ControllerKind;
-use bbr_daemon::runtime::estimator::EstimatorKind;
-use bbr_daemon::runtime::log::thread::DEFAULT_FLUSH_INTERVAL;
-use bbr_daemon::runtime::log::{LogHeader, LogThread};
-use bbr_daemon::runtime::loop_record::LoopRecord;
+use bbr_daemon::runtime::log_thread::DEFAULT_FLUSH_INTERVAL;
+use bbr_daemon::runtime::log_thread::LogThread;
 use bbr_daemon::runtime::replay::{Replayer, replay_file};
-use bbr_daemon::runtime::safety::Mode;
+use bbr_log::LogHeader;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::safety::Mode;
 use log_common::{SimLoop, out_dir};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -179,10 +180,14 @@ fn bad_files_exit_2_naming_the_file_and_what_is_missing() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("junk.mcap") && err.contains("MCAP"), "{err}");
 
-    // An MCAP file that is not a daemon log (the simulator's).
+    // An MCAP file that is not a bbr log (no header metadata).
     let sim_log = dir.join("sim.mcap");
-    let logger = bbr_daemon::sim::mcap_log::McapLogger::create(&sim_log).unwrap();
-    logger.finish().unwrap();
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&sim_log).unwrap(),
+    ))
+    .unwrap();
+    w.finish().unwrap();
+    drop(w);
     let out = bbr(&["replay", sim_log.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");

@@ -7,16 +7,16 @@
 //! it (at least 5 s). Both run in real time, one after the other.
 
 use bbr_daemon::config::Config;
-use bbr_daemon::runtime::assemble::{LoopChoices, build_loop};
-use bbr_daemon::runtime::link::RobotLink;
 use bbr_daemon::runtime::serial_link::SerialLink;
-use bbr_daemon::sim::virtual_robot::{
-    MotorDevice, VirtualRobot as InProcessRobot, VirtualRobotSetup, board_counts_per_rev,
-};
 use bbr_io::{ImuConfig, ImuLink, MotorBoardConfig, MotorLink, SerialPortConfig};
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::{BallBot, Kinematics};
+use bbr_robot::assemble::{LoopChoices, build_loop};
+use bbr_robot::link::RobotLink;
+use bbr_sim::virtual_robot::{
+    MotorDevice, VirtualRobot as InProcessRobot, VirtualRobotSetup, board_counts_per_rev,
+};
 use serde_json::Value;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

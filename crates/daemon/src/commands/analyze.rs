@@ -3,17 +3,17 @@
 //! chapter with a report.
 
 use super::model::{ConfigArg, KinematicsArg, ModelArgs};
-use crate::analyze::plot::{Curves, GridMap, write_picture};
-use crate::analyze::report::write_thesis_report;
-use crate::analyze::thesis::{ThesisOptions, run_study};
-use crate::analyze::worst_case::PlantForm;
-use crate::analyze::{
-    Axis, BodyRule, Controller, Nominal, Parameter, Rules, StepOptions, Sweep, SweepSpec, run_sweep,
-};
 use crate::config::Config;
 use anyhow::{Context, Result, bail};
 use bbr_core::siso::design::SisoSpec;
 use bbr_plant::Kinematics;
+use bbr_tools::analyze::plot::{Curves, GridMap, write_picture};
+use bbr_tools::analyze::report::write_thesis_report;
+use bbr_tools::analyze::thesis::{ThesisOptions, run_study};
+use bbr_tools::analyze::worst_case::PlantForm;
+use bbr_tools::analyze::{
+    Axis, BodyRule, Controller, Nominal, Parameter, Rules, StepOptions, Sweep, SweepSpec, run_sweep,
+};
 use clap::{Args, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::PathBuf;

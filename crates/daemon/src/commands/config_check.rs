@@ -5,9 +5,9 @@
 //! the field and the rule.
 
 use crate::config::Config;
-use crate::design::gains_file::{load_gains, params_hash};
 use anyhow::Result;
 use bbr_plant::BallBot;
+use bbr_tools::design::gains_file::{load_gains, params_hash};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,9 +1,9 @@
 //! `bbr design`: the requirement check of the controllers and their Bode plots.
 
 use super::model::ModelArgs;
-use crate::design::check::{Report, check_lqr, check_siso};
 use anyhow::Result;
 use bbr_core::siso::design::SisoSpec;
+use bbr_tools::design::check::{Report, check_lqr, check_siso};
 use clap::{Args, Subcommand, ValueEnum};
 use std::process::ExitCode;
 
@@ -30,9 +30,9 @@ pub struct FilterArgs {
 }
 
 fn filter(args: &FilterArgs) -> Result<ExitCode> {
-    use crate::design::bode_plot::{BodeRow, to_csv, write_svg};
     use bbr_core::filter::fir::response;
     use bbr_core::filter::fir_design::{LowPassReport, LowPassSpec, thesis_torque_fir};
+    use bbr_tools::design::bode_plot::{BodeRow, to_csv, write_svg};
     let taps = thesis_torque_fir()?;
     let fs_hz = 200.0;
     let mut phase_unwrapped = 0.0;
@@ -194,8 +194,8 @@ fn print_report(r: &Report) {
 }
 
 fn bode(args: &BodeArgs) -> Result<ExitCode> {
-    use crate::design::bode_plot::{bode_rows, to_csv, write_svg};
-    use crate::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
+    use bbr_tools::design::bode_plot::{bode_rows, to_csv, write_svg};
+    use bbr_tools::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
     let loaded = args.model.load()?;
     let which = match args.loop_name {
         LoopArg::Pitch => LoopName::Pitch,

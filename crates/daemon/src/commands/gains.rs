@@ -1,9 +1,9 @@
 //! `bbr gains`: designs the LQR and writes the gains file.
 
 use super::model::ModelArgs;
-use crate::design::gains_file::GainsFile;
-use crate::design::lqr::{Weighted, design};
 use anyhow::{Context, Result};
+use bbr_robot::lqr_design::{Weighted, design};
+use bbr_tools::design::gains_file::GainsFile;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use std::path::PathBuf;

@@ -112,6 +112,38 @@ pub struct Loaded {
 }
 
 impl ModelArgs {
+    /// The log's header for a run of the loop built from `loaded` with
+    /// `choices` and `profile`: this command line, the configuration's
+    /// origin and text.
+    pub fn log_header(
+        &self,
+        loaded: &Loaded,
+        profile: &bbr_plant::sensors::profile::SensorProfile,
+        choices: &bbr_robot::assemble::LoopChoices,
+    ) -> anyhow::Result<bbr_log::LogHeader> {
+        use anyhow::Context as _;
+        let (config_origin, config_toml) = match self.config_path() {
+            Some(p) => (
+                p.display().to_string(),
+                std::fs::read_to_string(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?,
+            ),
+            None => (
+                crate::config::EMBEDDED_NAME.to_string(),
+                crate::config::EMBEDDED_CONFIG.to_string(),
+            ),
+        };
+        Ok(bbr_log::LogHeader::new(
+            std::env::args().collect::<Vec<_>>().join(" "),
+            config_origin,
+            config_toml,
+            loaded.model.kinematics(),
+            profile.clone(),
+            choices.clone(),
+            loaded.config.lqr.loop_rate_hz,
+        ))
+    }
+
     /// The `--config` file, if one was given.
     pub fn config_path(&self) -> Option<&std::path::Path> {
         self.config.config.as_deref()

@@ -9,9 +9,9 @@
 //! complete chunks go, and the output says so; `--recovered OUT.mcap`
 //! also writes those chunks' ticks to a complete file.
 
-use crate::runtime::log::{LogFile, RecoverError, write_recovered};
 use crate::runtime::replay::{FileReplay, replay_file};
 use anyhow::{Context, Result};
+use bbr_log::{LogFile, RecoverError, write_recovered};
 use clap::Args;
 use serde::Serialize;
 use std::io::Write;

@@ -14,28 +14,12 @@
 //! until `bbr cmd reset`.
 
 use super::model::ModelArgs;
-use crate::config::{EMBEDDED_CONFIG, EMBEDDED_NAME};
 use crate::daemon_config::RealtimeSection;
-use crate::design::gains_file::{load_gains, params_hash};
-use crate::runtime::assemble::{LoopChoices, MpcPlannerMode, build_law, build_loop};
 use crate::runtime::command_bridge::CommandBridge;
-use crate::runtime::control_loop::{ControllerKind, Law};
-use crate::runtime::daemon_loop::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
-use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
-use crate::runtime::log::{LogHeader, LogThread};
-use crate::runtime::loop_record::LoopRecord;
+use crate::runtime::log_thread::LogThread;
 use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread, TelemetryFactory};
-use crate::runtime::reference_plan::ReferencePlan;
-use crate::runtime::safety::{FaultReason, Mode, Safety};
 use crate::runtime::serial_link::{SerialLink, SerialLinkStats};
-use crate::runtime::supervisor::{DaemonCommand, Supervisor};
 use crate::runtime::telemetry_port::TelemetryPort;
-use crate::runtime::timing_stats::TimingSummary;
-use crate::runtime::virtual_link::VirtualLink;
-use crate::sim::record::TickRecord;
-use crate::sim::robot::SimRobot;
-use crate::sim::summary::{Summary, SummaryBuilder};
-use crate::sim::virtual_robot::board_counts_per_rev;
 use anyhow::{Context, Result, bail};
 use bbr_io::{
     ImuConfig, ImuLink, ImuReading, ImuSource, LinkCounters, MotorBoardConfig, MotorFeedbackSource,
@@ -43,6 +27,20 @@ use bbr_io::{
 };
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::{LoopChoices, MpcPlannerMode, supervise};
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::driver::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
+use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::safety::Mode;
+use bbr_robot::supervisor::{DaemonCommand, Supervisor};
+use bbr_robot::timing_stats::TimingSummary;
+use bbr_sim::robot::SimRobot;
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_sim::summary::{LoopJudge, Summary};
+use bbr_sim::virtual_link::VirtualLink;
+use bbr_sim::virtual_robot::board_counts_per_rev;
+use bbr_tools::design::gains_file::{load_gains, params_hash};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -55,8 +53,6 @@ use std::time::{Duration, Instant};
 const LINK_LATE_MS: u64 = 8;
 /// How long to wait for the first IMU sample and motor feedback.
 const START_TIMEOUT: Duration = Duration::from_secs(3);
-/// The faults a summary lists (the first ones).
-const MAX_FAULTS: usize = 16;
 
 /// The controller on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -105,7 +101,7 @@ pub struct RunArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Run against the simulated robot in this process, in real time (no
-    /// serial ports); implies --arm.
+    /// serial ports); it starts balancing at once, as `bbr sim` does.
     #[arg(long = "virtual", conflicts_with_all = ["imu", "motors"])]
     virtual_robot: bool,
     /// Arm at start: balancing begins at the first tick within the tilt limit.
@@ -167,9 +163,15 @@ pub struct RunArgs {
     /// The virtual robot's noise seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// The virtual robot's initial tilt about x [deg].
-    #[arg(long, default_value_t = 0.0)]
+    /// The virtual robot's initial tilt about x [deg] (default: the
+    /// scenario's, else 0).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     initial_tilt_deg: f64,
+    /// The virtual robot under a `bbr sim` scenario's initial state and
+    /// disturbances (its pushes, its torque offset); the reference stays
+    /// the commanded one.
+    #[arg(long, value_enum, requires = "virtual_robot")]
+    scenario: Option<ScenarioKind>,
     /// Write the summary as JSON to this file, or - for standard output.
     #[arg(long)]
     summary_json: Option<String>,
@@ -286,19 +288,6 @@ pub struct IpcSummary {
     pub commands_refused_by_bridge: u64,
 }
 
-/// A fault seen during the run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FaultEvent {
-    /// The tick.
-    pub tick: u64,
-    /// Loop time \[s\].
-    pub t_s: f64,
-    /// The reason, in words.
-    pub reason: String,
-    /// The reason, as data.
-    pub detail: FaultReason,
-}
-
 /// What `bbr run` prints at the end: `bbr sim`'s keys (from the virtual
 /// robot's truth, or from the estimate on the robot) and the daemon's.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -318,8 +307,6 @@ pub struct RunSummary {
     pub ticks: u64,
     /// Ticks balancing.
     pub balancing_ticks: u64,
-    /// The faults (the first 16), with their reasons.
-    pub faults: Vec<FaultEvent>,
     /// The timing (wake latency, compute, missed ticks, overruns).
     #[serde(flatten)]
     pub timing: TimingSummary,
@@ -341,66 +328,12 @@ pub struct RunSummary {
     pub serial: Option<SerialSummary>,
 }
 
-/// The summary's accumulator, run in the tick (no allocation).
-struct RunAccumulator {
-    summary: SummaryBuilder,
-    use_truth: bool,
-    balancing_ticks: u64,
-    faults: [Option<(u64, u64, FaultReason)>; MAX_FAULTS],
-    fault_count: usize,
-    last_fault: Option<FaultReason>,
-}
-
-impl RunAccumulator {
-    fn new(dt_s: f64, use_truth: bool) -> Self {
-        Self {
-            summary: SummaryBuilder::new(dt_s),
-            use_truth,
-            balancing_ticks: 0,
-            faults: [None; MAX_FAULTS],
-            fault_count: 0,
-            last_fault: None,
-        }
-    }
-}
+/// The summary's judge, run in the tick (no allocation): `bbr sim`'s.
+struct RunAccumulator(LoopJudge);
 
 impl Accumulate for RunAccumulator {
     fn add(&mut self, r: &LoopRecord) {
-        let estimate: [f64; 10] = r.output.estimate.into();
-        let truth = match (self.use_truth, r.frame.truth) {
-            (true, Some(t)) => t.into(),
-            _ => estimate,
-        };
-        let tilt_rad = (truth[2].cos() * truth[3].cos()).clamp(-1.0, 1.0).acos();
-        let tick = TickRecord {
-            t_ns: r.t_ns,
-            tick: r.tick,
-            truth,
-            estimate,
-            reference: r.reference.state.into(),
-            reference_accel_m_s2: r.reference.accel_m_s2,
-            tau_virtual_nm: r.output.tau_virtual_nm.into(),
-            tau_command_nm: r.command_nm.into(),
-            tau_applied_nm: r.command_nm.into(),
-            saturated: r.output.saturated,
-            gyro_rad_s: r.frame.gyro_latest().into(),
-            accel_m_s2: r.frame.accel_m_s2.into(),
-            encoder_counts: r.frame.encoder_counts,
-            tilt_rad,
-        };
-        self.summary.add(&tick, None, None);
-        if r.mode == Mode::Balancing {
-            self.balancing_ticks += 1;
-        }
-        if r.fault != self.last_fault {
-            if let Some(f) = r.fault {
-                if self.fault_count < MAX_FAULTS {
-                    self.faults[self.fault_count] = Some((r.tick, r.t_ns, f));
-                    self.fault_count += 1;
-                }
-            }
-            self.last_fault = r.fault;
-        }
+        self.0.add(r);
     }
 }
 
@@ -566,8 +499,9 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
     })
 }
 
-/// Builds the supervised loop of a run: the controller at start, the others
-/// to switch to, the safety limits, the reference.
+/// Builds the supervised loop of a run: the controller at start (the MPC's
+/// planner on its own thread), the others to switch to, the safety limits,
+/// the reference.
 pub fn build_supervisor(
     loaded: &super::model::Loaded,
     choices: &LoopChoices,
@@ -575,17 +509,8 @@ pub fn build_supervisor(
     max_tilt_deg: Option<f64>,
 ) -> Result<Supervisor> {
     let lqr = &loaded.config.lqr;
-    let control = build_loop(&loaded.model, lqr, choices, profile)?;
-    let mut spare: Vec<Law> = Vec::new();
-    for kind in [
-        ControllerKind::Lqr,
-        ControllerKind::Siso,
-        ControllerKind::None,
-    ] {
-        if kind != choices.controller {
-            spare.push(build_law(&loaded.model, lqr, choices, kind)?);
-        }
-    }
+    let control =
+        crate::runtime::mpc_thread::build_threaded_loop(&loaded.model, lqr, choices, profile)?;
     let mut safety = loaded.config.safety;
     if let Some(t) = max_tilt_deg {
         safety.max_tilt_deg = t;
@@ -594,12 +519,14 @@ pub fn build_supervisor(
             .map_err(|e| anyhow::anyhow!("--max-tilt-deg: {e}"))?;
     }
     let limits = loaded.config.reference.limits()?;
-    Ok(Supervisor::new(
+    supervise(
         control,
-        spare,
-        Safety::new(safety.limits(), 1.0 / lqr.loop_rate_hz),
-        ReferencePlan::new(limits),
-    ))
+        &loaded.model,
+        lqr,
+        choices,
+        safety.limits(),
+        limits,
+    )
 }
 
 fn open_link(
@@ -609,8 +536,23 @@ fn open_link(
 ) -> Result<RunLink> {
     let rate_hz = loaded.config.lqr.loop_rate_hz;
     if args.virtual_robot {
-        let mut x0 = State::zeros();
-        x0[2] = args.initial_tilt_deg.to_radians();
+        let scenario = match args.scenario {
+            Some(kind) => Some(Scenario::new(
+                kind,
+                args.duration,
+                None,
+                None,
+                &loaded.config.reference.limits()?,
+            )?),
+            None => None,
+        };
+        let mut x0 = match &scenario {
+            Some(s) => s.initial_state(),
+            None => State::zeros(),
+        };
+        if args.initial_tilt_deg != 0.0 {
+            x0[2] = args.initial_tilt_deg.to_radians();
+        }
         let robot = SimRobot::new(
             loaded.params.model,
             loaded.model.kinematics(),
@@ -619,11 +561,15 @@ fn open_link(
             x0,
             rate_hz,
         )?;
-        return Ok(RunLink::Virtual(VirtualLink::new(
+        let link = VirtualLink::new(
             robot,
             profile.motor.wheel_torque_constant_nm_a,
             profile.motor.delay_samples,
-        )));
+        );
+        return Ok(RunLink::Virtual(match scenario {
+            Some(s) => link.with_scenario(s),
+            None => link,
+        }));
     }
     let (imu_cfg, motors_cfg) = match (&args.imu, &loaded.config.serial) {
         (Some(imu), _) => {
@@ -737,7 +683,7 @@ fn print_summary(s: &RunSummary) {
         },
         s.cpu.map_or("any".to_string(), |c| c.to_string())
     );
-    for fault in &s.faults {
+    for fault in &s.loop_figures.faults {
         println!(
             "  fault:          tick {} ({:.2} s): {}",
             fault.tick, fault.t_s, fault.reason
@@ -780,8 +726,8 @@ fn summarize<L>(
     noise: &str,
     seed: u64,
 ) -> RunSummary {
-    let acc = &r.accumulator;
-    let loop_figures = acc.summary.finish(
+    let judge = &r.accumulator.0;
+    let mut loop_figures = judge.builder().finish(
         if link == "virtual" {
             "virtual"
         } else {
@@ -796,16 +742,7 @@ fn summarize<L>(
         false,
         1.0,
     );
-    let faults = acc.faults[..acc.fault_count]
-        .iter()
-        .flatten()
-        .map(|&(tick, t_ns, detail)| FaultEvent {
-            tick,
-            t_s: t_ns as f64 * 1e-9,
-            reason: detail.to_string(),
-            detail,
-        })
-        .collect();
+    loop_figures.faults = judge.faults();
     RunSummary {
         loop_figures,
         link,
@@ -816,8 +753,7 @@ fn summarize<L>(
         final_mode: r.supervisor.mode(),
         rate_hz: loaded.config.lqr.loop_rate_hz,
         ticks: r.supervisor.ticks(),
-        balancing_ticks: acc.balancing_ticks,
-        faults,
+        balancing_ticks: judge.balancing_ticks(),
         timing: r.timing.summary(),
         fifo_priority: r.rt.fifo_priority,
         memory_locked: r.rt.memory_locked,
@@ -855,8 +791,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let choices = loop_choices(args, &loaded)?;
     let mut supervisor = build_supervisor(&loaded, &choices, &profile, args.max_tilt_deg)?;
     if args.arm || args.virtual_robot {
-        if let crate::runtime::supervisor::Verdict::Refused(why) =
-            supervisor.command(DaemonCommand::Arm)
+        if let bbr_robot::supervisor::Verdict::Refused(why) = supervisor.command(DaemonCommand::Arm)
         {
             bail!("cannot arm: {why}");
         }
@@ -875,23 +810,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let log_path = args.log.clone().or(loaded.config.logging.mcap.clone());
     let (log_thread, log_queue) = match &log_path {
         Some(path) => {
-            let (config_origin, config_toml) = match args.model.config_path() {
-                Some(p) => (
-                    p.display().to_string(),
-                    std::fs::read_to_string(p)
-                        .with_context(|| format!("cannot read {}", p.display()))?,
-                ),
-                None => (EMBEDDED_NAME.to_string(), EMBEDDED_CONFIG.to_string()),
-            };
-            let header = LogHeader::new(
-                std::env::args().collect::<Vec<_>>().join(" "),
-                config_origin,
-                config_toml,
-                loaded.model.kinematics(),
-                profile.clone(),
-                choices.clone(),
-                rate_hz,
-            );
+            let mut header = args.model.log_header(&loaded, &profile, &choices)?;
+            if args.virtual_robot {
+                header.seed = Some(args.seed);
+            }
             let (thread, queue) = LogThread::start(
                 path,
                 header,
@@ -957,7 +879,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 telemetry,
                 log: log_queue,
                 commands,
-                accumulator: RunAccumulator::new(dt_s, true),
+                accumulator: RunAccumulator(LoopJudge::new(dt_s, true, None, None)),
             };
             let r = join(thread.spawn()?)?;
             let s = summarize(&r, "virtual", None, &choices, &loaded, noise, args.seed);
@@ -975,7 +897,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 telemetry,
                 log: log_queue,
                 commands,
-                accumulator: RunAccumulator::new(dt_s, false),
+                accumulator: RunAccumulator(LoopJudge::new(dt_s, false, None, None)),
             };
             let r = join(thread.spawn()?)?;
             let serial = serial_figures(serial, &r.link);

@@ -1,20 +1,20 @@
 //! `bbr sim`: the robot's control loop against the simulated robot.
 
 use super::model::ModelArgs;
-use crate::design::gains_file::params_hash;
-use crate::runtime::assemble::{LoopChoices, MpcPlannerMode};
-use crate::runtime::control_loop::ControllerKind;
-use crate::runtime::estimator::{AccelCompensation, EstimatorKind};
-use crate::sim::mcap_log::McapLogger;
-use crate::sim::plot::write_plots;
-use crate::sim::record::TickRecord;
-use crate::sim::run::{SimSetup, run as run_sim};
-use crate::sim::scenario::{Scenario, ScenarioKind};
-use crate::sim::summary::Summary;
 use anyhow::{Context, Result, bail};
 use bbr_core::control::AllocationMethod;
 use bbr_core::control::qp_allocate::DEFAULT_YAW_WEIGHT;
+use bbr_log::LogWriter;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::{LoopChoices, MpcPlannerMode};
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
+use bbr_sim::record::TickRecord;
+use bbr_sim::run::{SimSetup, run_records};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_sim::summary::Summary;
+use bbr_tools::design::gains_file::params_hash;
+use bbr_tools::plot::write_plots;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
@@ -224,7 +224,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         SimController::None => ControllerKind::None,
     };
     let lqr_gains = match &args.gains {
-        Some(path) => Some(crate::design::gains_file::load_gains(
+        Some(path) => Some(bbr_tools::design::gains_file::load_gains(
             path,
             &params_hash(loaded.model.params()),
             loaded.model.kinematics(),
@@ -273,6 +273,8 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             SimNoise::Thesis => "thesis".into(),
         },
         seed: args.seed,
+        safety: loaded.config.safety.limits(),
+        reference: loaded.config.reference.limits()?,
     };
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
@@ -297,28 +299,34 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         }
         scenario.yaw_target_rad = y.to_radians();
     }
-    let mut logger = match &args.log {
-        Some(path) => Some(McapLogger::create(path)?),
+    let mut writer = match &args.log {
+        Some(path) => {
+            let header = args
+                .model
+                .log_header(&loaded, &setup.profile, &setup.choices)?
+                .simulated(args.seed);
+            Some(LogWriter::create(path, &header, false)?)
+        }
         None => None,
     };
     let mut records: Vec<TickRecord> = Vec::new();
     let keep = args.plot.is_some();
     let mut log_error = None;
-    let summary = run_sim(&setup, &scenario, |r| {
-        if let Some(l) = logger.as_mut() {
-            if let Err(e) = l.log(r) {
+    let summary = run_records(&setup, &scenario, |r, tick| {
+        if let Some(w) = writer.as_mut() {
+            if let Err(e) = w.write(r) {
                 log_error.get_or_insert(e);
             }
         }
         if keep {
-            records.push(*r);
+            records.push(*tick);
         }
     })?;
     if let Some(e) = log_error {
         return Err(e.into());
     }
-    if let Some(l) = logger {
-        l.finish()?;
+    if let Some(w) = writer {
+        w.finish(0)?;
     }
     if let Some(dir) = &args.plot {
         let title = format!(

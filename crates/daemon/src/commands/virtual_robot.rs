@@ -1,5 +1,5 @@
 //! `bbr virtual-robot`: the simulated robot playing its IMU board and motor
-//! drivers on pseudo-terminals, in real time ([`crate::sim::virtual_robot`]),
+//! drivers on pseudo-terminals, in real time ([`bbr_sim::virtual_robot`]),
 //! for `bbr run` to balance.
 //!
 //! It prints the devices' paths as one JSON line on standard output,
@@ -13,10 +13,10 @@
 
 use super::model::ModelArgs;
 use super::sim::SimNoise;
-use crate::sim::virtual_robot::{MotorDevice, VirtualRobot, VirtualRobotSetup};
 use anyhow::{Context, Result, bail};
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_sim::virtual_robot::{MotorDevice, VirtualRobot, VirtualRobotSetup};
 use clap::{Args, ValueEnum};
 use std::io::{IsTerminal, Read, Write};
 use std::os::unix::fs::FileTypeExt;

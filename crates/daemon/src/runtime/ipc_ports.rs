@@ -6,12 +6,12 @@
 //! stack).
 
 use super::command_bridge::{CommandId, LoopCommands, Verdict as BridgeVerdict};
-use super::control_loop::ControllerKind;
-use super::daemon_loop::{CommandSource, TelemetrySink};
-use super::loop_record::LoopRecord;
-use super::reference_plan::MAX_WAYPOINTS;
-use super::supervisor::{DaemonCommand, Verdict};
 use super::telemetry_port::{LoopTelemetry, set_fault};
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::driver::{CommandSource, TelemetrySink};
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::reference_plan::MAX_WAYPOINTS;
+use bbr_robot::supervisor::{DaemonCommand, Verdict};
 use bbr_telemetry::{Command, ControllerCode, TelemetrySample};
 
 /// The telemetry code of a controller.
@@ -55,7 +55,7 @@ pub fn sample(r: &LoopRecord) -> TelemetrySample {
     let mut s = TelemetrySample {
         t_ns: r.t_ns,
         tick: r.tick,
-        mode: bbr_telemetry::Mode::from(r.mode).code(),
+        mode: super::telemetry_port::telemetry_mode(r.mode).code(),
         controller: controller_code(r.controller).code(),
         estimate: r.output.estimate.into(),
         reference: r.reference.state.into(),

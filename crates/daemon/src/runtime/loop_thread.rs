@@ -5,16 +5,16 @@
 //! commands, serial I/O) are best-effort and never wait on it, nor it on
 //! them.
 
-use super::daemon_loop::{
+use super::realtime_pacer::MonotonicPacer;
+use super::rt_setup::{RtReport, apply};
+use crate::daemon_config::RealtimeSection;
+use bbr_robot::driver::{
     CommandSource, LoopEnd, LoopSettings, NoPort, Ports, RecordSink, TelemetrySink, run_loop,
 };
-use super::link::RobotLink;
-use super::loop_record::LoopRecord;
-use super::pacer::MonotonicPacer;
-use super::rt_setup::{RtReport, apply};
-use super::supervisor::Supervisor;
-use super::timing_stats::TimingStats;
-use crate::daemon_config::RealtimeSection;
+use bbr_robot::link::RobotLink;
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::supervisor::Supervisor;
+use bbr_robot::timing_stats::TimingStats;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 

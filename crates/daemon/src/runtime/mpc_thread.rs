@@ -11,10 +11,14 @@
 //! A solve that fails or runs past its period is counted and logged (on the
 //! planner's thread, to standard error, once per run of such events); the
 //! loop keeps its last plan until it is too old and then falls back to the
-//! LQR (see [`super::mpc`]).
+//! LQR (see [`bbr_robot::mpc`]).
 
-use super::mpc::{PlanSolver, PlannerInput};
 use bbr_core::mpc::Plan;
+use bbr_robot::assemble::{LoopChoices, MpcPlannerMode, build_loop, build_mpc_loop};
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::mpc::{
+    MpcThreadCounts, PlanChannel, PlanSolver, PlanSource, PlannerInput, planner_for,
+};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -38,19 +42,6 @@ pub struct MpcThreadStats {
     pub late: AtomicU64,
     /// The longest solve \[ns\].
     pub max_solve_ns: AtomicU64,
-}
-
-/// A snapshot of [`MpcThreadStats`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-pub struct MpcThreadCounts {
-    /// Plans made.
-    pub solves: u64,
-    /// Solves that failed.
-    pub failures: u64,
-    /// Solves longer than a period.
-    pub late: u64,
-    /// The longest solve \[ns\].
-    pub max_solve_ns: u64,
 }
 
 /// The loop's side: writes planner inputs, reads plans.
@@ -198,4 +189,54 @@ impl Drop for MpcThread {
     fn drop(&mut self) {
         self.shutdown();
     }
+}
+
+/// The planner thread as the loop's plan source: the loop's side of the
+/// buffers and the thread, stopped when the loop is dropped.
+pub struct ThreadPlans {
+    /// The loop's side of the buffers.
+    pub link: MpcLink,
+    /// The thread (none: someone else owns it).
+    pub thread: Option<MpcThread>,
+}
+
+impl PlanChannel for ThreadPlans {
+    fn publish(&mut self, input: &PlannerInput) {
+        self.link.publish(input);
+    }
+
+    fn newest_plan(&mut self) -> Option<&Plan> {
+        self.link.newest_plan()
+    }
+
+    fn thread_counts(&self) -> Option<MpcThreadCounts> {
+        self.thread.as_ref().map(MpcThread::counts)
+    }
+}
+
+/// Builds the loop as [`build_loop`] does, but with the MPC's planner on a
+/// thread of its own when `choices` say so (`bbr run`).
+pub fn build_threaded_loop(
+    model: &bbr_plant::BallBot,
+    lqr: &bbr_robot::lqr_design::LqrConfig,
+    choices: &LoopChoices,
+    profile: &bbr_plant::sensors::profile::SensorProfile,
+) -> anyhow::Result<bbr_robot::control_loop::ControlLoop> {
+    if choices.controller != ControllerKind::Mpc || choices.mpc_planner != MpcPlannerMode::Thread {
+        return build_loop(model, lqr, choices, profile);
+    }
+    let cfg = &choices.mpc;
+    cfg.validate(lqr.loop_rate_hz)?;
+    let planner = planner_for(model, cfg)?;
+    let (thread, link) = MpcThread::start(
+        planner,
+        MpcThreadSettings {
+            rate_hz: cfg.rate_hz,
+        },
+    )?;
+    let source = PlanSource::Thread(Box::new(ThreadPlans {
+        link,
+        thread: Some(thread),
+    }));
+    build_mpc_loop(model, lqr, choices, profile, source)
 }

@@ -11,17 +11,16 @@
 //! balancing and zero otherwise. A logged `null` (a non-finite value) reads
 //! as NaN and matches any non-finite replayed value.
 
-use super::assemble::build_law;
-use super::assemble::{LoopChoices, build_loop};
-use super::control_loop::{ControlLoop, ControllerKind, TickOutput};
-use super::log::{LogFile, LogHeader, ReadError, Recovery};
-use super::loop_record::LoopRecord;
-use super::safety::Mode;
 use crate::config::Config;
-use crate::design::lqr::LqrConfig;
-use crate::sim::mcap_log::STATE_FIELDS;
-use bbr_core::control::StateVector;
+use bbr_log::json_schema::STATE_FIELDS;
+use bbr_log::{LogFile, LogHeader, ReadError, Recovery};
 use bbr_plant::BallBot;
+use bbr_robot::assemble::build_law;
+use bbr_robot::assemble::{LoopChoices, build_loop};
+use bbr_robot::control_loop::{ControlLoop, ControllerKind, TickOutput};
+use bbr_robot::loop_record::LoopRecord;
+use bbr_robot::lqr_design::LqrConfig;
+use bbr_robot::safety::Mode;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -102,10 +101,10 @@ pub struct Replayer {
     choices: LoopChoices,
     control: ControlLoop,
     /// The filters as built: what the daemon's reset restores.
-    pristine: super::control_loop::LoopFilters,
+    pristine: bbr_robot::control_loop::LoopFilters,
     controller: ControllerKind,
     /// The mode after the tick before (a reset shows as fault → not fault).
-    last_mode: Option<super::safety::Mode>,
+    last_mode: Option<bbr_robot::safety::Mode>,
     next_tick: u64,
     report: ReplayReport,
 }
@@ -228,8 +227,8 @@ impl Replayer {
         self.next_tick += 1;
         // The daemon's reset (fault → idle, taken before the tick) starts the
         // estimator, the filters and the law afresh.
-        let reset = self.last_mode == Some(super::safety::Mode::Fault)
-            && rec.mode != super::safety::Mode::Fault;
+        let reset = self.last_mode == Some(bbr_robot::safety::Mode::Fault)
+            && rec.mode != bbr_robot::safety::Mode::Fault;
         if reset {
             self.control.reset_filters(&self.pristine);
             let current = self.controller;
@@ -241,7 +240,7 @@ impl Replayer {
         }
         let out = self
             .control
-            .tick(&rec.frame, &rec.reference, &StateVector::zeros());
+            .tick(&rec.frame, &rec.reference, &rec.measurement_offset);
         // What the safety state machine let through is the estimator's input.
         self.control.scale_applied_torque(rec.ramp);
         self.last_mode = Some(rec.mode);

@@ -9,12 +9,12 @@
 //! the same). A tick without a new IMU sample repeats the last one and
 //! counts it.
 
-use super::frame::{MAX_GYRO_SAMPLES, SensorFrame};
-use super::link::RobotLink;
-use super::loop_record::LinkStatus;
 use bbr_io::{
     ImuReading, ImuSource, LinkHealth, MotorFeedbackSource, MotorSink, SendError, TorqueCommand,
 };
+use bbr_robot::frame::{MAX_GYRO_SAMPLES, SensorFrame};
+use bbr_robot::link::RobotLink;
+use bbr_robot::loop_record::LinkStatus;
 use nalgebra::Vector3;
 use std::time::Instant;
 
@@ -90,7 +90,7 @@ where
     /// `counts_per_rev` (the encoders' counts per wheel turn, where the
     /// backend has counts) only fills [`SensorFrame::encoder_counts`].
     pub fn new(imu: I, motors: M, start: Instant, counts_per_rev: Option<f64>) -> Self {
-        let start_monotonic_ns = super::pacer::monotonic_now_ns()
+        let start_monotonic_ns = super::realtime_pacer::monotonic_now_ns()
             .saturating_sub(Instant::now().saturating_duration_since(start).as_nanos() as u64);
         Self {
             imu,

@@ -20,7 +20,7 @@ use anyhow::Result;
 use bbr_telemetry::{FAULT_DETAIL_LEN, FaultCode, IpcConfig, TelemetryPublisher, TelemetrySample};
 
 use super::port_thread::PortThread;
-use super::safety::{FaultReason, Mode};
+use bbr_robot::safety::{FaultReason, Mode};
 
 /// How often the publishing thread empties the queue.
 pub const POLL_PERIOD: Duration = Duration::from_millis(1);
@@ -152,8 +152,9 @@ impl TelemetryPort {
     }
 }
 
-impl From<Mode> for bbr_telemetry::Mode {
-    fn from(mode: Mode) -> Self {
+/// The telemetry code of a safety mode.
+pub fn telemetry_mode(mode: Mode) -> bbr_telemetry::Mode {
+    {
         match mode {
             Mode::Idle => bbr_telemetry::Mode::Idle,
             Mode::Armed => bbr_telemetry::Mode::Armed,
@@ -239,10 +240,10 @@ mod tests {
         assert_eq!(s.fault(), Ok(FaultCode::None));
         assert_eq!(s.fault_detail_str(), "");
         assert_eq!(
-            bbr_telemetry::Mode::from(Mode::Balancing),
+            telemetry_mode(Mode::Balancing),
             bbr_telemetry::Mode::Balancing
         );
-        assert_eq!(bbr_telemetry::Mode::from(Mode::Fault).name(), "fault");
+        assert_eq!(telemetry_mode(Mode::Fault).name(), "fault");
         assert_eq!(
             fault_code(&FaultReason::OverrunStreak { ticks: 5 }),
             FaultCode::OverrunStreak

@@ -6,16 +6,16 @@
 
 use bbr_core::control::{Reference, StateVector};
 use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
-use bbr_daemon::runtime::assemble::build_law;
-use bbr_daemon::runtime::assemble::{LoopChoices, build_loop};
-use bbr_daemon::runtime::control_loop::{ControlLoop, ControllerKind};
-use bbr_daemon::runtime::log::LogHeader;
-use bbr_daemon::runtime::loop_record::{LinkStatus, LoopRecord, TickTiming};
-use bbr_daemon::runtime::safety::{Request, Safety, SafetyLimits, TickFindings};
-use bbr_daemon::sim::robot::SimRobot;
+use bbr_log::LogHeader;
 use bbr_plant::BallBot;
 use bbr_plant::model3d::{ExternalForce, State};
 use bbr_plant::sensors::profile::SensorProfile;
+use bbr_robot::assemble::build_law;
+use bbr_robot::assemble::{LoopChoices, build_loop};
+use bbr_robot::control_loop::{ControlLoop, ControllerKind};
+use bbr_robot::loop_record::{LinkStatus, LoopRecord, TickTiming};
+use bbr_robot::safety::{Request, Safety, SafetyLimits, TickFindings};
+use bbr_sim::robot::SimRobot;
 use nalgebra::Vector3;
 use std::path::PathBuf;
 
@@ -138,6 +138,7 @@ impl SimLoop {
             t_ns,
             frame,
             reference,
+            measurement_offset: bbr_core::control::StateVector::zeros(),
             controller: self.controller,
             output: out,
             command_nm,

@@ -1,0 +1,244 @@
+//! The MCAP file of the daemon's log: header metadata, the channels of
+//! [`super::messages`], zstd chunks ended on [`LogWriter::flush`].
+
+use super::LogError;
+use super::header::{HEADER_METADATA, LogHeader, STATS_METADATA};
+use super::messages::{TOPICS, Xyz, encode, schemas};
+use crate::json_schema::{MESSAGE_ENCODING, SCHEMA_ENCODING};
+use bbr_robot::loop_record::LoopRecord;
+use mcap::records::{MessageHeader, Metadata};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Counts and costs of a log writer.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WriterStats {
+    /// Records written.
+    pub records: u64,
+    /// Messages written per topic (every topic listed).
+    pub messages: BTreeMap<String, u64>,
+    /// Chunks ended and flushed to the OS by [`LogWriter::flush`].
+    pub flushes: u64,
+    /// The longest flush (ending the chunk, compressing its tail, writing
+    /// it to the OS) \[ns\].
+    pub flush_max_ns: u64,
+    /// All flushes together \[ns\].
+    pub flush_total_ns: u64,
+    /// The longest `sync_data` after a flush, when syncing \[ns\].
+    pub sync_max_ns: u64,
+    /// All syncs together \[ns\].
+    pub sync_total_ns: u64,
+}
+
+/// Writes the daemon's log, one [`LoopRecord`] at a time (on the logging
+/// thread; usable directly, e.g. by tests and tools).
+pub struct LogWriter {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    /// A handle on the same file, for `sync_data` (the mcap writer owns
+    /// the other).
+    sync_file: Option<File>,
+    channels: [u16; 8],
+    counts: [u64; 8],
+    stats: WriterStats,
+    buf: Vec<u8>,
+    gyro: Vec<Xyz>,
+}
+
+impl std::fmt::Debug for LogWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LogWriter")
+            .field("path", &self.path)
+            .field("counts", &self.counts)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LogWriter {
+    /// Creates (or truncates) the log at `path` and writes the MCAP header,
+    /// the header metadata, the schemas and the channels. With `sync`, each
+    /// [`LogWriter::flush`] also waits for the data to reach the disk
+    /// (`fdatasync`); without, the data reaches the OS, which survives the
+    /// process being killed but not a power cut.
+    pub fn create(path: &Path, header: &LogHeader, sync: bool) -> Result<Self, LogError> {
+        let file = File::create(path).map_err(|source| LogError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let sync_file = if sync {
+            Some(file.try_clone().map_err(|source| LogError::Create {
+                path: path.to_path_buf(),
+                source,
+            })?)
+        } else {
+            None
+        };
+        let write_err = |source| LogError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            // Chunks end only on flush, between records: every chunk holds
+            // whole ticks, and a killed daemon loses at most one flush
+            // interval.
+            .chunk_size(None)
+            .profile("");
+        let mut writer = options.create(BufWriter::new(file)).map_err(write_err)?;
+        let metadata = header.to_metadata().map_err(|e| LogError::Setting {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        writer
+            .write_metadata(&Metadata {
+                name: HEADER_METADATA.to_string(),
+                metadata,
+            })
+            .map_err(write_err)?;
+        let mut channels = [0u16; 8];
+        for (slot, (topic, (name, schema))) in channels.iter_mut().zip(TOPICS.iter().zip(schemas()))
+        {
+            let data = serde_json::to_vec(&schema).map_err(|source| LogError::Encode {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            let schema_id = writer
+                .add_schema(name, SCHEMA_ENCODING, &data)
+                .map_err(write_err)?;
+            *slot = writer
+                .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+                .map_err(write_err)?;
+        }
+        // The header reaches the file at once: a log killed in its first
+        // second still names its run.
+        writer.flush().map_err(write_err)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+            sync_file,
+            channels,
+            counts: [0; 8],
+            stats: WriterStats::default(),
+            buf: Vec::with_capacity(4096),
+            gyro: Vec::with_capacity(bbr_robot::frame::MAX_GYRO_SAMPLES),
+        })
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes one record's messages at its `t_ns` (log and publish time
+    /// \[ns\]; sequence: the tick, modulo 2³²).
+    pub fn write(&mut self, rec: &LoopRecord) -> Result<(), LogError> {
+        let path = &self.path;
+        let writer = &mut self.writer;
+        let channels = &self.channels;
+        let counts = &mut self.counts;
+        encode(
+            rec,
+            &mut self.buf,
+            &mut self.gyro,
+            |index, data| {
+                let header = MessageHeader {
+                    channel_id: channels[index],
+                    sequence: rec.tick as u32,
+                    log_time: rec.t_ns,
+                    publish_time: rec.t_ns,
+                };
+                writer
+                    .write_to_known_channel(&header, data)
+                    .map_err(|source| LogError::Write {
+                        path: path.clone(),
+                        source,
+                    })?;
+                counts[index] += 1;
+                Ok(())
+            },
+            |source| LogError::Encode {
+                path: path.clone(),
+                source,
+            },
+        )?;
+        self.stats.records += 1;
+        Ok(())
+    }
+
+    /// Ends the current chunk and hands the bytes to the OS (and to the
+    /// disk when syncing): everything written so far survives a kill.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        let start = Instant::now();
+        self.writer.flush().map_err(|source| LogError::Write {
+            path: self.path.clone(),
+            source,
+        })?;
+        let flushed = start.elapsed();
+        let ns = |d: Duration| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX);
+        self.stats.flushes += 1;
+        self.stats.flush_max_ns = self.stats.flush_max_ns.max(ns(flushed));
+        self.stats.flush_total_ns += ns(flushed);
+        if let Some(f) = &self.sync_file {
+            let start = Instant::now();
+            f.sync_data().map_err(|source| LogError::Flush {
+                path: self.path.clone(),
+                source,
+            })?;
+            let synced = ns(start.elapsed());
+            self.stats.sync_max_ns = self.stats.sync_max_ns.max(synced);
+            self.stats.sync_total_ns += synced;
+        }
+        Ok(())
+    }
+
+    /// The counts so far.
+    pub fn stats(&self) -> WriterStats {
+        let mut s = self.stats.clone();
+        s.messages = TOPICS
+            .iter()
+            .zip(self.counts)
+            .map(|(t, n)| (t.to_string(), n))
+            .collect();
+        s
+    }
+
+    /// Writes the end metadata ([`STATS_METADATA`]: records, `dropped`,
+    /// messages per topic), the last chunk, the summary and the footer,
+    /// and syncs the file to disk.
+    pub fn finish(mut self, dropped: u64) -> Result<WriterStats, LogError> {
+        let stats = self.stats();
+        let mut m: BTreeMap<String, String> = stats
+            .messages
+            .iter()
+            .map(|(t, n)| (format!("messages {t}"), n.to_string()))
+            .collect();
+        m.insert("records".into(), stats.records.to_string());
+        m.insert("dropped".into(), dropped.to_string());
+        let write_err = |source| LogError::Write {
+            path: self.path.clone(),
+            source,
+        };
+        self.writer
+            .write_metadata(&Metadata {
+                name: STATS_METADATA.to_string(),
+                metadata: m,
+            })
+            .map_err(write_err)?;
+        self.writer.finish().map_err(write_err)?;
+        let flush_err = |source| LogError::Flush {
+            path: self.path.clone(),
+            source,
+        };
+        let mut buffered = self.writer.into_inner();
+        buffered.flush().map_err(flush_err)?;
+        let file = buffered
+            .into_inner()
+            .map_err(|e| flush_err(e.into_error()))?;
+        file.sync_all().map_err(flush_err)?;
+        Ok(stats)
+    }
+}

@@ -1,0 +1,548 @@
+//! The safety state machine of the robot's loop (issue: the daemon):
+//! idle → armed → balancing (torques ramped in over `ramp_s`) → stopped or
+//! fault. The torque is zero in idle, armed, stopped and fault, from the
+//! very tick a fault is seen; leaving fault needs an explicit reset.
+//!
+//! Pure logic on plain inputs (no clock, no I/O, no allocation): the loop
+//! feeds it each tick's findings and passes its torques through it.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// The modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Powered, motors off, waiting to be armed.
+    Idle,
+    /// Armed: balancing starts at the next tick the robot is within its tilt limit.
+    Armed,
+    /// Balancing: the controller's torques reach the motors (ramped in).
+    Balancing,
+    /// Stopped on request: zero torque; can be armed again.
+    Stopped,
+    /// Stopped by a fault: zero torque until reset.
+    Fault,
+}
+
+/// Why the loop faulted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum FaultReason {
+    /// The tilt passed the limit \[rad\].
+    TiltLimit {
+        /// The tilt seen.
+        tilt_rad: f64,
+        /// The limit.
+        limit_rad: f64,
+    },
+    /// A sensor link was silent past its timeout.
+    SensorSilent {
+        /// Which (`imu`, `motors`).
+        sensor: &'static str,
+    },
+    /// The motor drivers reported fault bits.
+    MotorFault {
+        /// The bits, as reported.
+        bits: u32,
+    },
+    /// A wheel's measured current differed from the commanded one.
+    CurrentMismatch {
+        /// The wheel (0-2).
+        wheel: usize,
+        /// Commanded \[A\].
+        commanded_a: f64,
+        /// Measured \[A\].
+        measured_a: f64,
+    },
+    /// A NaN or infinity in the estimate or the command.
+    NonFinite,
+    /// Too many ticks in a row overran their deadline.
+    OverrunStreak {
+        /// How many.
+        ticks: u32,
+    },
+}
+
+impl std::fmt::Display for FaultReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FaultReason::TiltLimit {
+                tilt_rad,
+                limit_rad,
+            } => write!(
+                f,
+                "tilt {:.1} deg beyond the limit of {:.1} deg",
+                tilt_rad.to_degrees(),
+                limit_rad.to_degrees()
+            ),
+            FaultReason::SensorSilent { sensor } => write!(f, "the {sensor} link is silent"),
+            FaultReason::MotorFault { bits } => write!(f, "motor fault bits {bits:#06x}"),
+            FaultReason::CurrentMismatch {
+                wheel,
+                commanded_a,
+                measured_a,
+            } => write!(
+                f,
+                "wheel {} current {measured_a:.2} A, commanded {commanded_a:.2} A",
+                wheel + 1
+            ),
+            FaultReason::NonFinite => write!(f, "a NaN or infinity in the estimate or the command"),
+            FaultReason::OverrunStreak { ticks } => write!(f, "{ticks} overruns in a row"),
+        }
+    }
+}
+
+/// A request to the state machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Request {
+    /// Idle or stopped → armed.
+    Arm,
+    /// Armed or balancing → stopped.
+    Disarm,
+    /// Fault → idle.
+    Reset,
+    /// Idle or stopped → balancing at once at full torque (no ramp): a
+    /// simulated robot let go with the controller on.
+    Release,
+}
+
+/// Why a request was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Refusal {
+    /// Not while in fault.
+    #[error("not while in fault: reset first")]
+    InFault,
+    /// Not in this mode.
+    #[error("not possible in mode {0:?}")]
+    WrongMode(Mode),
+}
+
+/// The time constant of the low-pass on the commanded and measured
+/// currents before they are compared \[s\].
+pub const CURRENT_FILTER_S: f64 = 0.05;
+
+/// The limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyLimits {
+    /// Tilt beyond which the loop faults \[rad\] (default 20°).
+    pub tilt_limit_rad: f64,
+    /// How long the torques ramp in when balancing starts \[s\] (default 1 s).
+    pub ramp_s: f64,
+    /// Overruns in a row that make a fault (default 5).
+    pub overrun_streak: u32,
+    /// Largest allowed |measured − commanded| current \[A\] (default 1 A).
+    pub current_mismatch_a: f64,
+    /// Ticks in a row a current mismatch must last to be a fault (default
+    /// 5, 25 ms: the current loop's lag and the transport delay make
+    /// single-tick mismatches on a noisy torque).
+    pub current_mismatch_ticks: u32,
+}
+
+impl Default for SafetyLimits {
+    fn default() -> Self {
+        Self {
+            tilt_limit_rad: 20f64.to_radians(),
+            ramp_s: 1.0,
+            overrun_streak: 5,
+            current_mismatch_a: 1.0,
+            current_mismatch_ticks: 5,
+        }
+    }
+}
+
+/// What the loop found this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickFindings {
+    /// The estimated tilt from the vertical \[rad\].
+    pub tilt_rad: f64,
+    /// A silent sensor link, if any.
+    pub silent_sensor: Option<&'static str>,
+    /// The motor drivers' fault bits (0: none).
+    pub motor_fault_bits: u32,
+    /// Commanded and measured currents \[A\], when the drivers report them.
+    pub currents_a: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Whether this tick overran its deadline.
+    pub overran: bool,
+}
+
+/// The state machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Safety {
+    limits: SafetyLimits,
+    dt_s: f64,
+    mode: Mode,
+    fault: Option<FaultReason>,
+    balancing_s: f64,
+    overruns_in_a_row: u32,
+    mismatches_in_a_row: u32,
+    currents_filtered_a: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+impl Safety {
+    /// A state machine in `Idle`, for a loop with sample time `dt_s` \[s\].
+    pub fn new(limits: SafetyLimits, dt_s: f64) -> Self {
+        Self {
+            limits,
+            dt_s,
+            mode: Mode::Idle,
+            fault: None,
+            balancing_s: 0.0,
+            overruns_in_a_row: 0,
+            mismatches_in_a_row: 0,
+            currents_filtered_a: None,
+        }
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The fault's reason, while in fault.
+    pub fn fault(&self) -> Option<FaultReason> {
+        self.fault
+    }
+
+    /// Handles a request.
+    pub fn request(&mut self, r: Request) -> Result<Mode, Refusal> {
+        self.mode = match (r, self.mode) {
+            (Request::Arm, Mode::Idle | Mode::Stopped) => Mode::Armed,
+            (Request::Arm | Request::Disarm | Request::Release, Mode::Fault) => {
+                return Err(Refusal::InFault);
+            }
+            (Request::Release, Mode::Idle | Mode::Stopped) => {
+                self.balancing_s = self.limits.ramp_s;
+                Mode::Balancing
+            }
+            (Request::Disarm, Mode::Armed | Mode::Balancing) => Mode::Stopped,
+            (Request::Reset, Mode::Fault) => {
+                self.fault = None;
+                Mode::Idle
+            }
+            (_, m) => return Err(Refusal::WrongMode(m)),
+        };
+        Ok(self.mode)
+    }
+
+    fn trip(&mut self, reason: FaultReason) {
+        self.mode = Mode::Fault;
+        self.fault = Some(reason);
+    }
+
+    /// One tick: checks the findings, then returns the torques that may reach
+    /// the motors — zero unless balancing, ramped in over the first
+    /// `ramp_s`, zero from the tick of a fault on.
+    pub fn tick(&mut self, f: &TickFindings, command_nm: &Vector3<f64>) -> Vector3<f64> {
+        self.overruns_in_a_row = if f.overran {
+            self.overruns_in_a_row + 1
+        } else {
+            0
+        };
+        // Both currents low-passed (τ = 50 ms) before they are compared: the
+        // drivers follow the command a few milliseconds late (transport,
+        // current loop), which on a noisy torque makes large one-tick
+        // differences; a motor that does not follow differs on average.
+        let mismatch = f.currents_a.and_then(|(commanded, measured)| {
+            let a = (self.dt_s / CURRENT_FILTER_S).min(1.0);
+            match &mut self.currents_filtered_a {
+                Some((c, m)) => {
+                    *c += (commanded - *c) * a;
+                    *m += (measured - *m) * a;
+                }
+                None => self.currents_filtered_a = Some((commanded, measured)),
+            }
+            let (c, m) = self.currents_filtered_a?;
+            (0..3)
+                .find(|&i| (c[i] - m[i]).abs() > self.limits.current_mismatch_a)
+                .map(|i| (i, c[i], m[i]))
+        });
+        self.mismatches_in_a_row = if mismatch.is_some() {
+            self.mismatches_in_a_row + 1
+        } else {
+            0
+        };
+        if matches!(self.mode, Mode::Armed | Mode::Balancing) {
+            let finite = f.tilt_rad.is_finite() && command_nm.iter().all(|v| v.is_finite());
+            if !finite {
+                self.trip(FaultReason::NonFinite);
+            } else if let Some(sensor) = f.silent_sensor {
+                self.trip(FaultReason::SensorSilent { sensor });
+            } else if f.motor_fault_bits != 0 {
+                self.trip(FaultReason::MotorFault {
+                    bits: f.motor_fault_bits,
+                });
+            } else if self.overruns_in_a_row >= self.limits.overrun_streak {
+                self.trip(FaultReason::OverrunStreak {
+                    ticks: self.overruns_in_a_row,
+                });
+            } else if self.mode == Mode::Balancing && f.tilt_rad.abs() > self.limits.tilt_limit_rad
+            {
+                self.trip(FaultReason::TiltLimit {
+                    tilt_rad: f.tilt_rad,
+                    limit_rad: self.limits.tilt_limit_rad,
+                });
+            } else if let Some((wheel, commanded_a, measured_a)) = mismatch {
+                if self.mismatches_in_a_row >= self.limits.current_mismatch_ticks {
+                    self.trip(FaultReason::CurrentMismatch {
+                        wheel,
+                        commanded_a,
+                        measured_a,
+                    });
+                }
+            }
+        }
+        if self.mode == Mode::Armed && f.tilt_rad.abs() <= self.limits.tilt_limit_rad {
+            self.mode = Mode::Balancing;
+            self.balancing_s = 0.0;
+        }
+        if self.mode != Mode::Balancing {
+            return Vector3::zeros();
+        }
+        self.balancing_s += self.dt_s;
+        command_nm * self.ramp()
+    }
+
+    /// The factor the torques are multiplied by now: 0 unless balancing,
+    /// rising to 1 over the first `ramp_s` of balancing.
+    pub fn ramp(&self) -> f64 {
+        if self.mode != Mode::Balancing {
+            0.0
+        } else if self.limits.ramp_s > 0.0 {
+            (self.balancing_s / self.limits.ramp_s).min(1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// The limits.
+    pub fn limits(&self) -> &SafetyLimits {
+        &self.limits
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DT: f64 = 0.005;
+
+    fn balancing() -> Safety {
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        s.request(Request::Arm).unwrap();
+        s.tick(&TickFindings::default(), &Vector3::zeros());
+        assert_eq!(s.mode(), Mode::Balancing);
+        s
+    }
+
+    #[test]
+    fn zero_torque_until_armed_and_a_one_second_ramp() {
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        let tau = Vector3::new(1.0, -2.0, 0.5);
+        assert_eq!(s.tick(&TickFindings::default(), &tau), Vector3::zeros());
+        s.request(Request::Arm).unwrap();
+        let first = s.tick(&TickFindings::default(), &tau);
+        assert!((first - tau * (DT / 1.0)).norm() < 1e-12, "{first}");
+        let mut last = first;
+        for _ in 0..199 {
+            last = s.tick(&TickFindings::default(), &tau);
+        }
+        assert!((last - tau).norm() < 1e-12, "full torque after 1 s: {last}");
+        let halfway = {
+            let mut t = balancing();
+            let mut out = Vector3::zeros();
+            for _ in 0..100 {
+                out = t.tick(&TickFindings::default(), &tau);
+            }
+            out
+        };
+        // balancing() ran one tick already: 101 ticks of the 200-tick ramp.
+        assert!((halfway - tau * (101.0 * DT)).norm() < 1e-12, "{halfway}");
+    }
+
+    #[test]
+    fn every_fault_zeroes_the_torque_in_the_same_tick_with_its_reason() {
+        let tau = Vector3::new(1.0, 1.0, 1.0);
+        let cases: [(TickFindings, Vector3<f64>, &str); 5] = [
+            (
+                TickFindings {
+                    tilt_rad: 0.4,
+                    ..Default::default()
+                },
+                tau,
+                "tilt 22.9 deg beyond the limit of 20.0 deg",
+            ),
+            (
+                TickFindings {
+                    silent_sensor: Some("imu"),
+                    ..Default::default()
+                },
+                tau,
+                "the imu link is silent",
+            ),
+            (
+                TickFindings {
+                    motor_fault_bits: 0x4,
+                    ..Default::default()
+                },
+                tau,
+                "motor fault bits 0x0004",
+            ),
+            (
+                TickFindings::default(),
+                Vector3::new(f64::NAN, 0.0, 0.0),
+                "a NaN or infinity in the estimate or the command",
+            ),
+            (
+                TickFindings {
+                    tilt_rad: f64::INFINITY,
+                    ..Default::default()
+                },
+                tau,
+                "a NaN or infinity in the estimate or the command",
+            ),
+        ];
+        for (findings, command, reason) in cases {
+            let mut s = balancing();
+            let out = s.tick(&findings, &command);
+            assert_eq!(out, Vector3::zeros(), "{reason}");
+            assert_eq!(s.mode(), Mode::Fault);
+            assert_eq!(s.fault().unwrap().to_string(), reason);
+            // Zero from then on, even when all is well again.
+            assert_eq!(s.tick(&TickFindings::default(), &tau), Vector3::zeros());
+        }
+        // A current mismatch is a fault once it has lasted 5 ticks.
+        let mismatch = TickFindings {
+            currents_a: Some((Vector3::new(1.0, 1.0, 1.0), Vector3::new(1.0, 3.0, 1.0))),
+            ..Default::default()
+        };
+        let mut s = balancing();
+        for _ in 0..4 {
+            s.tick(&mismatch, &tau);
+        }
+        s.tick(&TickFindings::default(), &tau);
+        for _ in 0..4 {
+            assert_ne!(
+                s.tick(&mismatch, &tau),
+                Vector3::zeros(),
+                "a streak restarts"
+            );
+        }
+        assert_eq!(s.tick(&mismatch, &tau), Vector3::zeros());
+        assert_eq!(
+            s.fault().unwrap().to_string(),
+            "wheel 2 current 3.00 A, commanded 1.00 A"
+        );
+        let mut s = balancing();
+        for i in 0..5 {
+            let out = s.tick(
+                &TickFindings {
+                    overran: true,
+                    ..Default::default()
+                },
+                &tau,
+            );
+            assert_eq!(out == Vector3::zeros(), i == 4, "tick {i}");
+        }
+        assert_eq!(s.fault().unwrap().to_string(), "5 overruns in a row");
+    }
+
+    #[test]
+    fn leaving_fault_needs_a_reset_and_requests_are_refused_with_a_reason() {
+        let mut s = balancing();
+        s.tick(
+            &TickFindings {
+                motor_fault_bits: 1,
+                ..Default::default()
+            },
+            &Vector3::zeros(),
+        );
+        assert_eq!(s.request(Request::Arm), Err(Refusal::InFault));
+        assert_eq!(
+            Refusal::InFault.to_string(),
+            "not while in fault: reset first"
+        );
+        assert_eq!(s.request(Request::Reset), Ok(Mode::Idle));
+        assert!(s.fault().is_none());
+        assert_eq!(
+            s.request(Request::Reset),
+            Err(Refusal::WrongMode(Mode::Idle))
+        );
+        assert_eq!(
+            s.request(Request::Disarm),
+            Err(Refusal::WrongMode(Mode::Idle))
+        );
+        s.request(Request::Arm).unwrap();
+        assert_eq!(s.request(Request::Disarm), Ok(Mode::Stopped));
+        assert_eq!(
+            s.tick(&TickFindings::default(), &Vector3::new(1.0, 0.0, 0.0)),
+            Vector3::zeros()
+        );
+        assert_eq!(s.request(Request::Arm), Ok(Mode::Armed));
+    }
+
+    #[test]
+    fn armed_waits_for_an_upright_robot() {
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        s.request(Request::Arm).unwrap();
+        let tilted = TickFindings {
+            tilt_rad: 0.5,
+            ..Default::default()
+        };
+        assert_eq!(
+            s.tick(&tilted, &Vector3::new(1.0, 0.0, 0.0)),
+            Vector3::zeros()
+        );
+        assert_eq!(
+            s.mode(),
+            Mode::Armed,
+            "a tilted robot is not a fault before balancing"
+        );
+        s.tick(&TickFindings::default(), &Vector3::zeros());
+        assert_eq!(s.mode(), Mode::Balancing);
+    }
+
+    #[test]
+    fn a_late_noisy_current_is_no_mismatch_but_a_dead_motor_is() {
+        // Commanded ±1.5 A of white noise around 0.3 A, measured 2 ticks
+        // late: one-tick differences reach 3 A, the average none.
+        let mut seed = 12345u64;
+        let mut noise = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0
+        };
+        let mut s = balancing();
+        let mut history = [Vector3::zeros(); 3];
+        for _ in 0..2000 {
+            let c = Vector3::new(0.3 + noise(), noise(), -0.3 + noise());
+            history.rotate_right(1);
+            history[0] = c;
+            let f = TickFindings {
+                currents_a: Some((c, history[2])),
+                ..Default::default()
+            };
+            s.tick(&f, &Vector3::new(1.0, 1.0, 1.0));
+        }
+        assert_eq!(s.mode(), Mode::Balancing, "{:?}", s.fault());
+        // Wheel 3 stops following: its current reads 0 while 2 A is asked.
+        let mut ticks = 0;
+        while s.mode() == Mode::Balancing && ticks < 200 {
+            let c = Vector3::new(noise(), noise(), 2.0 + noise());
+            let m = Vector3::new(c[0], c[1], 0.0);
+            let f = TickFindings {
+                currents_a: Some((c, m)),
+                ..Default::default()
+            };
+            s.tick(&f, &Vector3::new(1.0, 1.0, 1.0));
+            ticks += 1;
+        }
+        assert_eq!(s.mode(), Mode::Fault);
+        assert!(matches!(
+            s.fault(),
+            Some(FaultReason::CurrentMismatch { wheel: 2, .. })
+        ));
+        assert!(ticks < 40, "found after {ticks} ticks");
+    }
+}

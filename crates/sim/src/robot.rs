@@ -1,0 +1,218 @@
+//! The simulated robot: the nonlinear 3D model integrated with RK4 at 1 kHz,
+//! behind the sensor and actuator models, driven tick by tick.
+
+use bbr_plant::model3d::{ExternalForce, State};
+use bbr_plant::pose_model::{PoseBallBot, PoseState};
+use bbr_plant::sensors::SensorError;
+use bbr_plant::sensors::encoder::Encoders;
+use bbr_plant::sensors::imu::{Imu, ImuSample};
+use bbr_plant::sensors::motor::{MotorOutput, Motors};
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_plant::sensors::truth::{SensorTruth, TruthModel, WheelOdometry};
+use bbr_plant::{BallBot, Dynamics, Kinematics, ModelParams, rk4_step};
+use bbr_robot::frame::{MAX_GYRO_SAMPLES, SensorFrame, SimTruth};
+use nalgebra::Vector3;
+
+/// The plant integration step \[s\] (1 kHz).
+pub const PLANT_DT_S: f64 = 1e-3;
+
+enum Body {
+    /// The physical model in its singularity-free pose form.
+    Pose(PoseBallBot, PoseState),
+    /// The thesis's kinematics (Euler form only).
+    Euler(BallBot, State),
+}
+
+/// The simulated robot.
+pub struct SimRobot {
+    body: Body,
+    truth_model: TruthModel,
+    imu: Imu,
+    encoders: Encoders,
+    motors: Motors,
+    wheels: WheelOdometry,
+    substeps: usize,
+    euler: State,
+    last_truth: SensorTruth,
+    last_imu: ImuSample,
+    last_motor: MotorOutput,
+    t_ns: u64,
+    tick_ns: u64,
+}
+
+impl SimRobot {
+    /// A robot at the Euler-form state `x0`, with the sensors of `profile`
+    /// seeded by `seed`, for a loop at `loop_rate_hz`.
+    pub fn new(
+        params: ModelParams,
+        kinematics: Kinematics,
+        profile: &SensorProfile,
+        seed: u64,
+        x0: State,
+        loop_rate_hz: f64,
+    ) -> Result<Self, SensorError> {
+        let truth_model = TruthModel::new(&params, profile.imu.position_body_m)?;
+        let euler_model = BallBot::new(params, kinematics);
+        let body = match kinematics {
+            Kinematics::Physical => Body::Pose(
+                PoseBallBot::new(params),
+                PoseBallBot::from_euler(&euler_model, &x0),
+            ),
+            Kinematics::Thesis => Body::Euler(euler_model, x0),
+        };
+        let mut imu = Imu::new(&profile.imu, seed)?;
+        let encoders = Encoders::new(&profile.encoder)?;
+        let motors = Motors::new(&profile.motor, seed.wrapping_add(1))?;
+        let tick_s = 1.0 / loop_rate_hz;
+        let substeps = (tick_s / PLANT_DT_S).round().max(1.0) as usize;
+        let mut robot = Self {
+            body,
+            truth_model,
+            last_imu: imu.sample(&SensorTruth::at_rest(params.g)),
+            imu,
+            encoders,
+            motors,
+            wheels: WheelOdometry::new(),
+            substeps,
+            euler: x0,
+            last_truth: SensorTruth::at_rest(params.g),
+            last_motor: MotorOutput {
+                torque_nm: Vector3::zeros(),
+                torque_end_nm: Vector3::zeros(),
+                current_a: Vector3::zeros(),
+                current_measured_a: Vector3::zeros(),
+            },
+            t_ns: 0,
+            tick_ns: (tick_s * 1e9).round() as u64,
+        };
+        robot.last_truth = robot.truth(&Vector3::zeros(), &ExternalForce::default());
+        robot.last_imu = robot.imu.sample(&robot.last_truth);
+        Ok(robot)
+    }
+
+    /// What the sensors see now, with `tau_nm` applied.
+    fn truth(&self, tau_nm: &Vector3<f64>, push: &ExternalForce) -> SensorTruth {
+        match &self.body {
+            Body::Pose(m, x) => {
+                let m = m.with_external_force(*push);
+                self.truth_model.from_pose(x, &m.derivative(x, tau_nm))
+            }
+            Body::Euler(m, x) => {
+                let m = m.with_external_force(*push);
+                self.truth_model.from_euler(x, &m.derivative(x, tau_nm))
+            }
+        }
+    }
+
+    /// The wheel rates relative to the body now \[rad/s\] (they depend on the
+    /// state only).
+    fn wheel_rates(&self) -> Vector3<f64> {
+        match &self.body {
+            Body::Pose(_, x) => {
+                self.truth_model
+                    .from_pose(x, &PoseState::zeros())
+                    .wheel_rates_rad_s
+            }
+            Body::Euler(_, x) => {
+                self.truth_model
+                    .from_euler(x, &State::zeros())
+                    .wheel_rates_rad_s
+            }
+        }
+    }
+
+    /// Advances one loop tick: the motors take `command_nm` (plus a constant
+    /// `torque_offset_nm` on the applied torque), the plant integrates at
+    /// 1 kHz under `push`, the IMU samples over the tick.
+    pub fn step(
+        &mut self,
+        command_nm: &Vector3<f64>,
+        torque_offset_nm: &Vector3<f64>,
+        push: &ExternalForce,
+    ) {
+        let motor = self.motors.step(command_nm);
+        let applied = motor.torque_nm + torque_offset_nm;
+        let start_truth = self.last_truth;
+        let mut rates = start_truth.wheel_rates_rad_s;
+        for _ in 0..self.substeps {
+            match &mut self.body {
+                Body::Pose(m, x) => {
+                    *x = rk4_step(&m.with_external_force(*push), x, &applied, PLANT_DT_S)
+                }
+                Body::Euler(m, x) => {
+                    *x = rk4_step(&m.with_external_force(*push), x, &applied, PLANT_DT_S)
+                }
+            }
+            let end = self.wheel_rates();
+            self.wheels.advance(&rates, &end, PLANT_DT_S);
+            rates = end;
+        }
+        let truth = self.truth(&applied, push);
+        self.euler = match &self.body {
+            Body::Pose(_, x) => PoseBallBot::to_euler(x, &self.euler),
+            Body::Euler(_, x) => *x,
+        };
+        self.last_imu = self.imu.sample_between(&start_truth, &truth);
+        self.last_truth = truth;
+        self.last_motor = motor;
+        self.t_ns += self.tick_ns;
+    }
+
+    /// The sensors' readings now.
+    pub fn sense(&self) -> SensorFrame {
+        let mut gyro = [Vector3::zeros(); MAX_GYRO_SAMPLES];
+        let raw = self.last_imu.gyro_raw();
+        let n = raw.len().clamp(1, MAX_GYRO_SAMPLES);
+        if raw.is_empty() {
+            gyro[0] = self.last_imu.gyro_rad_s;
+        } else {
+            gyro[..n].copy_from_slice(&raw[..n]);
+        }
+        let enc = self.encoders.sample(&self.wheels.angles_rad());
+        SensorFrame {
+            t_ns: self.t_ns,
+            gyro_rad_s: gyro,
+            gyro_count: n,
+            accel_m_s2: self.last_imu.accel_m_s2,
+            wheel_angle_rad: enc.angle_rad,
+            encoder_counts: enc.counts,
+            truth: Some(SimTruth {
+                state: self.euler,
+                applied_torque_nm: self.last_motor.torque_nm,
+            }),
+        }
+    }
+
+    /// The true state in the Euler coordinates of chapter 3.
+    pub fn state(&self) -> &State {
+        &self.euler
+    }
+
+    /// The true tilt of the body's axis from the vertical \[rad\].
+    pub fn tilt_rad(&self) -> f64 {
+        match &self.body {
+            Body::Pose(_, x) => PoseBallBot::tilt_rad(x),
+            Body::Euler(_, x) => (x[2].cos() * x[3].cos()).clamp(-1.0, 1.0).acos(),
+        }
+    }
+
+    /// The wheel torques the motors applied over the last tick \[N m\].
+    pub fn applied_torque_nm(&self) -> Vector3<f64> {
+        self.last_motor.torque_nm
+    }
+
+    /// The wheel currents the motor drivers measured over the last tick \[A\].
+    pub fn measured_current_a(&self) -> Vector3<f64> {
+        self.last_motor.current_measured_a
+    }
+
+    /// Simulated time \[ns\].
+    pub fn t_ns(&self) -> u64 {
+        self.t_ns
+    }
+
+    /// The true wheel angles \[rad\].
+    pub fn wheel_angles_rad(&self) -> Vector3<f64> {
+        self.wheels.angles_rad()
+    }
+}

@@ -1,0 +1,9 @@
+//! Offline control design checks for the robot: the requirement tables, the
+//! loops of both controllers, Bode plots, and the gains file that the loop
+//! loads (the LQR design itself is `bbr_robot::lqr_design`).
+
+pub mod bode_plot;
+pub mod check;
+pub mod gains_file;
+pub mod linear_sim;
+pub mod plane;
