@@ -6,10 +6,9 @@
 //! (The publishing thread drains the telemetry queue; at criterion's pace,
 //! far above 200 Hz, a full queue drops samples, which costs no more.)
 
-use bbr_daemon::commands::model::Loaded;
-use bbr_daemon::commands::run::build_supervisor;
 use bbr_daemon::config::{Config, EMBEDDED_CONFIG, EMBEDDED_NAME};
 use bbr_daemon::runtime::log_thread::LogThread;
+use bbr_daemon::runtime::supervised::build_supervisor;
 use bbr_daemon::runtime::telemetry_port::TelemetryPort;
 use bbr_log::LogHeader;
 use bbr_plant::BallBot;
@@ -49,21 +48,24 @@ fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, Link
     let config = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).ok()?;
     let params = config.robot_params().ok()?;
     let model = BallBot::new(params.model, config.model.kinematics);
-    let loaded = Loaded {
-        config,
-        params,
-        model,
-    };
     let profile = SensorProfile::thesis();
     let choices = LoopChoices {
         estimator,
         ..LoopChoices::default()
     };
-    let mut recorder = build_supervisor(&loaded, &choices, &profile, None).ok()?;
+    let mut recorder = build_supervisor(
+        &model,
+        &config.lqr,
+        &choices,
+        &profile,
+        config.safety.limits(),
+        config.reference.limits().ok()?,
+    )
+    .ok()?;
     recorder.command(DaemonCommand::Arm);
     let robot = SimRobot::new(
-        loaded.params.model,
-        loaded.model.kinematics(),
+        params.model,
+        model.kinematics(),
         &profile,
         1,
         State::zeros(),
@@ -83,7 +85,15 @@ fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, Link
         link.actuate(&r.command_nm);
         frames.push((frame, status));
     }
-    let mut sup = build_supervisor(&loaded, &choices, &profile, None).ok()?;
+    let mut sup = build_supervisor(
+        &model,
+        &config.lqr,
+        &choices,
+        &profile,
+        config.safety.limits(),
+        config.reference.limits().ok()?,
+    )
+    .ok()?;
     sup.command(DaemonCommand::Arm);
     Some((sup, frames))
 }

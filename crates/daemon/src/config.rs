@@ -4,7 +4,7 @@
 use crate::daemon_config::{LoggingSection, RealtimeSection, TelemetrySection};
 use bbr_plant::{ConfigError, ModelConfig, RobotConfig, RobotParams};
 use bbr_robot::lqr_design::LqrConfig;
-use bbr_robot::settings::{ControllerSection, ReferenceConfig, SafetySection};
+use bbr_robot::settings::{ControllerSection, MotorsSection, ReferenceConfig, SafetySection};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -25,6 +25,9 @@ pub struct Config {
     /// `[model]`: modelling choices.
     #[serde(default)]
     pub model: ModelConfig,
+    /// `[motors]`: the motors' limits.
+    #[serde(default)]
+    pub motors: MotorsSection,
     /// `[lqr]`: the LQR design's weights and rate.
     #[serde(default)]
     pub lqr: LqrConfig,
@@ -126,7 +129,7 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
 impl Config {
     /// Parses and validates a configuration; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, LoadError> {
-        let config: Config = toml::from_str(text).map_err(|e| {
+        let mut config: Config = toml::from_str(text).map_err(|e| {
             let (line, column) = e
                 .span()
                 .map_or((1, 1), |span| line_column(text, span.start));
@@ -141,6 +144,19 @@ impl Config {
             origin: origin.to_string(),
             error,
         })?;
+        config
+            .motors
+            .validate()
+            .map_err(|error| LoadError::Invalid {
+                origin: origin.to_string(),
+                error,
+            })?;
+        config
+            .apply_motor_limit(text)
+            .map_err(|error| LoadError::Invalid {
+                origin: origin.to_string(),
+                error,
+            })?;
         if let Some(serial) = &config.serial {
             serial
                 .validate()
@@ -199,6 +215,33 @@ impl Config {
             Some(p) => Self::load(p),
             None => Self::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME),
         }
+    }
+
+    /// Takes `[motors] max_torque_nm` for the torque bounds the file does
+    /// not set itself (`[lqr] max_torque_nm`, Bryson's weight; `[mpc]
+    /// torque_limit_nm`), and refuses an MPC bound beyond the motors'.
+    fn apply_motor_limit(&mut self, text: &str) -> Result<(), ConfigError> {
+        let limit = self.motors.max_torque_nm;
+        let table: toml::Table = toml::from_str(text).unwrap_or_default();
+        let given = |section: &str, key: &str| {
+            table
+                .get(section)
+                .and_then(|s| s.as_table())
+                .is_some_and(|s| s.contains_key(key))
+        };
+        if !given("lqr", "max_torque_nm") {
+            self.lqr.max_torque_nm = limit;
+        }
+        if !given("mpc", "torque_limit_nm") {
+            self.mpc.torque_limit_nm = limit;
+        } else if self.mpc.torque_limit_nm > limit {
+            return Err(ConfigError::Invalid {
+                field: "mpc.torque_limit_nm".into(),
+                value: format!("{}", self.mpc.torque_limit_nm),
+                rule: format!("must not exceed [motors] max_torque_nm = {limit} N m"),
+            });
+        }
+        Ok(())
     }
 
     /// The derived parameters of the robot.

@@ -31,7 +31,12 @@ fn recovers(config: &Config, allocation: AllocationMethod, tilt_deg: f64) -> boo
         profile: SensorProfile::off(),
         noise_name: "off".into(),
         seed: 1,
-        safety: bbr_robot::safety::SafetyLimits::default(),
+        // What the allocation can recover, not where the safety state
+        // machine stops it: no tilt fault below 80 degrees.
+        safety: bbr_robot::safety::SafetyLimits {
+            tilt_limit_rad: 80f64.to_radians(),
+            ..bbr_robot::safety::SafetyLimits::default()
+        },
         reference: bbr_robot::settings::ReferenceConfig::default()
             .limits()
             .expect("the default reference limits"),

@@ -78,8 +78,10 @@ fn an_unknown_key_is_named() {
     let msg = message(&text);
     assert!(msg.contains("unknown field `m_z_kg`"), "{msg}");
     assert!(msg.starts_with("robot.toml:"), "{msg}");
-    let text = format!("{SHIPPED}\n[motors]\nx = 1\n");
-    assert!(message(&text).contains("unknown field `motors`"));
+    let text = format!("{SHIPPED}\n[motor]\nx = 1\n");
+    assert!(message(&text).contains("unknown field `motor`"));
+    let text = SHIPPED.replacen("[motors]\n", "[motors]\nmax_current_a = 4.0\n", 1);
+    assert!(message(&text).contains("unknown field `max_current_a`"));
 }
 
 #[test]

@@ -107,9 +107,10 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
     // 3.9 - 0.5 - 1 s of it must be there.
     assert!(last_s > 2.4, "recovered up to {last_s:.2} s of a 3.9 s run");
     let ticks = replay["records"].as_u64().unwrap();
+    // The first tick is at t = 0: ticks 0 to last_s * 200.
     assert_eq!(
         ticks as f64,
-        (last_s * 200.0).round(),
+        (last_s * 200.0).round() + 1.0,
         "no tick missing: {replay}"
     );
     std::fs::remove_file(&log).ok();

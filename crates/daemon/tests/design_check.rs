@@ -27,8 +27,8 @@ fn value(r: &Report, req: u8, subject: &str, quantity: &str) -> f64 {
 #[test]
 fn thesis_kinematics_figures() {
     let m = model(Kinematics::Thesis);
-    let (lqr, _) = check_lqr(&m, &LqrConfig::default()).unwrap();
-    let (siso, _) = check_siso(&m, &SisoSpec::thesis()).unwrap();
+    let (lqr, _) = check_lqr(&m, &LqrConfig::default(), 3.75).unwrap();
+    let (siso, _) = check_siso(&m, &SisoSpec::thesis(), 3.75).unwrap();
     assert!((value(&siso, 1, "SISO pitch", "phase margin") - 62.0).abs() < 1.0);
     assert!((value(&siso, 1, "SISO yaw", "phase margin") - 62.0).abs() < 1.0);
     assert!((value(&siso, 1, "SISO position", "phase margin") - 44.0).abs() < 1.0);
@@ -69,14 +69,14 @@ fn thesis_kinematics_figures() {
 #[test]
 fn physical_model_figures() {
     let m = model(Kinematics::Physical);
-    let (lqr, gains) = check_lqr(&m, &LqrConfig::default()).unwrap();
+    let (lqr, gains) = check_lqr(&m, &LqrConfig::default(), 3.75).unwrap();
     assert!(gains.poles.iter().all(|p| p.re < 0.0));
     assert!(
         lqr.find(1, "LQR, loop at the pitch input", "closed loop")
             .unwrap()
             .pass
     );
-    let (siso, _) = check_siso(&m, &SisoSpec::thesis()).unwrap();
+    let (siso, _) = check_siso(&m, &SisoSpec::thesis(), 3.75).unwrap();
     for subject in ["SISO pitch", "SISO yaw", "SISO position"] {
         assert!(
             siso.find(1, subject, "closed loop stable").unwrap().pass,

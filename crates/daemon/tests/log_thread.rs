@@ -134,7 +134,13 @@ fn every_record_reads_back_exactly_and_opens_as_json_with_schemas() {
         required.sort_unstable();
         let mut key_strs: Vec<&str> = keys.iter().map(|k| k.as_str()).collect();
         key_strs.sort_unstable();
-        let mut prop_keys: Vec<&str> = props.keys().map(|k| k.as_str()).collect();
+        // `measurement_offset` is the one optional property: only a
+        // scenario's measurement disturbance sets it.
+        let mut prop_keys: Vec<&str> = props
+            .keys()
+            .map(|k| k.as_str())
+            .filter(|k| *k != "measurement_offset" || keys.iter().any(|m| m.as_str() == *k))
+            .collect();
         prop_keys.sort_unstable();
         assert_eq!(key_strs, prop_keys, "{topic}");
         assert_eq!(key_strs, required, "{topic}");

@@ -247,8 +247,10 @@ fn a_sim_log_replays_bit_for_bit() {
 fn a_sim_log_is_a_pure_function_of_its_inputs() {
     let dir = out_dir("bytes");
     let mut files = Vec::new();
-    for k in 0..2 {
-        let log = dir.join(format!("{k}.mcap"));
+    // The same command line twice (the header records it, the log's path
+    // included).
+    for _ in 0..2 {
+        let log = dir.join("push.mcap");
         let out = Command::new(BBR)
             .args([
                 "sim",
@@ -336,4 +338,106 @@ fn sim_and_run_virtual_logs_share_one_schema_and_carry_the_header() {
         );
         assert!(h.config_toml.contains("[robot]"));
     }
+}
+
+/// The shipped config with `[motors] max_torque_nm` set.
+fn config_with_motor_limit(dir: &Path, max_torque_nm: f64) -> PathBuf {
+    let shipped = include_str!("../../../config/robot.toml");
+    let changed = shipped.replace(
+        "\nmax_torque_nm = 3.75\n",
+        &format!("\nmax_torque_nm = {max_torque_nm:?}\n"),
+    );
+    assert_ne!(
+        shipped, changed,
+        "the shipped config sets [motors] max_torque_nm = 3.75"
+    );
+    let path = dir.join("robot.toml");
+    std::fs::write(&path, changed).unwrap();
+    path
+}
+
+#[test]
+fn the_motor_limit_of_the_config_bounds_every_command() {
+    let dir = out_dir("motors");
+    let config = config_with_motor_limit(&dir, 2.5);
+    let cfg = config.to_str().unwrap();
+    let peak = |s: &serde_json::Value| {
+        s["peak_torque_nm"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .fold(0.0, f64::max)
+    };
+    // The 10 degree inverse step asks for more than 2.5 N m.
+    let step = [
+        "--scenario",
+        "inverse-step",
+        "--duration",
+        "3",
+        "--summary-json",
+        "-",
+    ];
+    let mut a = vec!["sim", "--config", cfg];
+    a.extend(step);
+    let limited = run_json(&a);
+    let mut a = vec!["sim"];
+    a.extend(step);
+    let shipped = run_json(&a);
+    assert!(peak(&shipped) > 2.5, "{shipped}");
+    assert!(peak(&limited) <= 2.5 + 1e-12, "{limited}");
+    // Saturation is counted against 2.5: more ticks are limited than at 3.75.
+    let sat = |s: &serde_json::Value| s["saturated_fraction"].as_f64().unwrap();
+    assert!(
+        sat(&limited) > sat(&shipped),
+        "{} vs {}",
+        sat(&limited),
+        sat(&shipped)
+    );
+    assert_eq!(limited["fell"], false);
+
+    // The daemon on the virtual robot: every wheel command within 2.5 N m.
+    let log = dir.join("run.mcap");
+    let run = run_json(&[
+        "run",
+        "--virtual",
+        "--config",
+        cfg,
+        "--initial-tilt-deg",
+        "10",
+        "--duration",
+        "2",
+        "--no-telemetry",
+        "--log",
+        log.to_str().unwrap(),
+        "--summary-json",
+        "-",
+    ]);
+    assert!(peak(&run) <= 2.5 + 1e-12, "{run}");
+    let recs = records(&log);
+    assert!(
+        recs.iter().any(|r| r.output.saturated),
+        "the step should saturate"
+    );
+    for r in &recs {
+        assert!(
+            r.command_nm.amax() <= 2.5 + 1e-12,
+            "tick {}: {}",
+            r.tick,
+            r.command_nm
+        );
+    }
+    assert_eq!(
+        LogFile::open(&log).unwrap().header().choices.max_torque_nm,
+        2.5
+    );
+
+    // The requirement check judges the peak torque against 2.5 N m.
+    let out = Command::new(BBR)
+        .args(["design", "check", "--config", cfg, "--json"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("<= 2.5 N m"), "{text}");
+    assert!(!text.contains("<= 3.75 N m"), "{text}");
 }

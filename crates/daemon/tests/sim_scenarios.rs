@@ -181,9 +181,12 @@ fn broken_controllers_fall() {
     assert!(!sim(&setup(ControllerKind::Lqr, Kinematics::Physical), &sc).fell);
 }
 
+/// Runs the same command line (its log's header records it) and returns
+/// the log's bytes and the summary; `name` only tells the runs apart.
 fn bbr_sim(dir: &std::path::Path, name: &str) -> (Vec<u8>, serde_json::Value) {
-    let log = dir.join(format!("{name}.mcap"));
-    let json = dir.join(format!("{name}.json"));
+    let _ = name;
+    let log = dir.join("run.mcap");
+    let json = dir.join("run.json");
     let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
         .args([
             "sim",
@@ -245,10 +248,10 @@ fn deterministic_log_and_summary() {
     let summary = mcap::Summary::read(&a).unwrap().unwrap();
     let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     topics.sort();
-    assert_eq!(
-        topics,
-        ["/estimate", "/reference", "/sensors", "/torques", "/truth"]
-    );
+    // The daemon's eight topics: one log for sim, daemon and replay.
+    let mut expected: Vec<&str> = bbr_log::messages::TOPICS.to_vec();
+    expected.sort_unstable();
+    assert_eq!(topics, expected);
     let mut last: std::collections::HashMap<String, u64> = Default::default();
     let mut counts: std::collections::HashMap<String, u64> = Default::default();
     for m in mcap::MessageStream::new(&a).unwrap() {

@@ -118,6 +118,8 @@ struct ChoicesJson {
     allocation: String,
     /// The QP's yaw weight (dimensionless), for `qp`.
     allocation_yaw_weight: Option<f64>,
+    /// The motors' limit \[N m\].
+    max_torque_nm: f64,
 }
 
 impl From<&LoopChoices> for ChoicesJson {
@@ -137,6 +139,7 @@ impl From<&LoopChoices> for ChoicesJson {
                 AllocationMethod::Clip => None,
                 AllocationMethod::Qp { yaw_weight } => Some(yaw_weight),
             },
+            max_torque_nm: c.max_torque_nm,
         }
     }
 }
@@ -167,6 +170,7 @@ impl ChoicesJson {
             flip_lqr_sign: self.flip_lqr_sign,
             lqr_feedforward: self.lqr_feedforward,
             allocation,
+            max_torque_nm: self.max_torque_nm,
             // The MPC's plans depend on its thread's timing: its runs are
             // not replayed (replay refuses them).
             ..LoopChoices::default()

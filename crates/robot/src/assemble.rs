@@ -20,9 +20,6 @@ use bbr_plant::torque::decoupling_matrix;
 use bbr_plant::{BallBot, LinearModel};
 use nalgebra::SMatrix;
 
-/// The motors' limit \[N m\].
-pub const MAX_TORQUE_NM: f64 = 3.75;
-
 /// The run's choices.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopChoices {
@@ -51,6 +48,8 @@ pub struct LoopChoices {
     pub mpc: MpcConfig,
     /// Where the MPC's planner runs.
     pub mpc_planner: MpcPlannerMode,
+    /// The motors' limit, per wheel (`[motors] max_torque_nm`) \[N m\].
+    pub max_torque_nm: f64,
 }
 
 /// Where the MPC's planner runs.
@@ -78,6 +77,7 @@ impl Default for LoopChoices {
             accel_compensation: AccelCompensation::default(),
             mpc: MpcConfig::default(),
             mpc_planner: MpcPlannerMode::Thread,
+            max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
         }
     }
 }
@@ -287,7 +287,7 @@ fn build_loop_with(
     } else {
         None
     };
-    let allocation = Allocation::new(m, MAX_TORQUE_NM, choices.allocation)
+    let allocation = Allocation::new(m, choices.max_torque_nm, choices.allocation)
         .ok_or_else(|| anyhow::anyhow!("invalid torque limit or allocation settings"))?;
     Ok(ControlLoop::new(estimator, law, fir, allocation))
 }

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 /// Which controller runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// The LQR (Sec. 4.3), discrete gains at the loop rate.

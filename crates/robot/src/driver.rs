@@ -116,7 +116,9 @@ pub fn run_loop(
     mut on_tick: impl FnMut(&LoopRecord),
 ) -> LoopEnd {
     let period = settings.period_ns.max(1);
-    let mut deadline = pacer.now_ns() + period;
+    // The first tick at once (on the simulated clock at t = 0, where the
+    // simulated robot starts), the next a period after.
+    let mut deadline = pacer.now_ns();
     let mut last_compute_ns = 0;
     let mut overran = false;
     let mut ticks = 0u64;

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 /// Which estimator the loop uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum EstimatorKind {
     /// The simulator's true state (design validation only).
@@ -43,6 +44,7 @@ impl EstimatorKind {
 /// `bbr_plant::sensors::truth`); Eq. 5.1 takes f for gravity, so a
 /// horizontal a_imu reads as a tilt of atan(a_imu/g).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum AccelCompensation {
     /// None: the specific force is the gravity direction (the thesis).

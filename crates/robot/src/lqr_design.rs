@@ -36,7 +36,10 @@ pub struct LqrConfig {
     pub max_yaw_error_deg: f64,
     /// The rates' maximum errors are this times the coordinates' \[1/s\] (Sec. 4.3.2: 3).
     pub rate_factor_per_s: f64,
-    /// Maximum acceptable wheel torque \[N m\] (Eq. 4.6: 3.75).
+    /// Maximum acceptable wheel torque of Bryson's rule \[N m\] (Eq. 4.6:
+    /// 3.75); a config file that leaves it out takes `[motors]
+    /// max_torque_nm`.
+    #[serde(default = "thesis_max_torque_nm")]
     pub max_torque_nm: f64,
     /// Which outputs are weighted.
     #[serde(default)]
@@ -54,11 +57,16 @@ impl Default for LqrConfig {
             max_tilt_error_deg: 10.0,
             max_yaw_error_deg: 60.0,
             rate_factor_per_s: 3.0,
-            max_torque_nm: 3.75,
+            max_torque_nm: thesis_max_torque_nm(),
             weighted: Weighted::All,
             loop_rate_hz: 200.0,
         }
     }
+}
+
+/// The thesis's motor limit (Eq. 4.6) \[N m\].
+fn thesis_max_torque_nm() -> f64 {
+    bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM
 }
 
 /// A config value that the design cannot use.

@@ -1,5 +1,5 @@
 //! The robot's sections of the configuration file that the loop is built
-//! from: `[controller]`, `[safety]` and `[reference]`. Each has a default
+//! from: `[motors]`, `[controller]`, `[safety]` and `[reference]`. Each has a default
 //! (so a file may leave it out) and a `validate` whose error names the
 //! field.
 
@@ -21,6 +21,7 @@ fn invalid(field: &str, value: impl std::fmt::Display, rule: &str) -> ConfigErro
 
 /// How wheel torques beyond the motors' limit are handled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum AllocationKind {
     /// Each wheel clipped on its own.
@@ -232,5 +233,44 @@ impl ReferenceConfig {
             value: String::new(),
             rule: e.to_string(),
         })
+    }
+}
+
+/// The largest `[motors] max_torque_nm` taken \[N m\]: a wheel torque beyond
+/// it is a typo, not a motor a ballbot of this size carries.
+pub const MAX_MOTOR_TORQUE_NM: f64 = 50.0;
+
+/// `[motors]`: the limits of the robot's motors, which every part that
+/// bounds a torque takes: the allocation (and so the saturated fraction),
+/// the MPC's bounds, the LQR's Bryson weight by default, the requirement
+/// check, the pictures and the simulated motors' current limit.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotorsSection {
+    /// The largest wheel torque the motors give \[N m\] (Eq. 4.6: 3.75,
+    /// a 4.06 A current limit).
+    pub max_torque_nm: f64,
+}
+
+impl Default for MotorsSection {
+    fn default() -> Self {
+        Self {
+            max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
+        }
+    }
+}
+
+impl MotorsSection {
+    /// Checks the limit.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let v = self.max_torque_nm;
+        if !(v.is_finite() && v > 0.0 && v <= MAX_MOTOR_TORQUE_NM) {
+            return Err(invalid(
+                "motors.max_torque_nm",
+                v,
+                &format!("must be in (0, {MAX_MOTOR_TORQUE_NM}] N m"),
+            ));
+        }
+        Ok(())
     }
 }

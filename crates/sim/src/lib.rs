@@ -10,6 +10,7 @@
 //! belong here: the loop itself (`bbr-robot`), threads and ports of the
 //! daemon, pictures (`bbr-tools`).
 
+pub mod noise;
 pub mod record;
 pub mod robot;
 pub mod run;

@@ -6,7 +6,7 @@
 //! - `path`: the ball's path in the x-y plane at equal scale, with the
 //!   reference path, the start and the set point, like Fig. 4.8 and 4.33;
 //! - `torques`: the three commanded wheel torques \[N m\] against time with
-//!   the motors' nominal (±1.74 N m, grey dotted) and maximum (±3.75 N m,
+//!   the motors' nominal (±1.74 N m, grey dotted) and maximum (`[motors] max_torque_nm`, ±3.75 N m by default,
 //!   red dotted) torques, like Fig. 4.6, 4.7, 4.31 and 4.32.
 //!
 //! Text is set in DejaVu Sans, embedded in the binary (`assets/`), so PNGs
@@ -28,10 +28,6 @@ use bbr_sim::record::TickRecord;
 
 /// An omni-wheel's nominal torque \[N m\] (the grey dotted lines of Fig. 4.6).
 pub const NOMINAL_TORQUE_NM: f64 = 1.74;
-/// An omni-wheel's maximum torque \[N m\] (Sec. 4.3.2, Eq. 4.6; the red
-/// dotted lines of Fig. 4.6).
-pub const MAX_TORQUE_NM: f64 = 3.75;
-
 /// The embedded font (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`).
 static FONT_TTF: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// The family the embedded font is registered as, and the SVGs name.
@@ -116,6 +112,7 @@ pub(crate) fn register_font() -> Result<(), PlotError> {
 pub fn write_plots(
     records: &[TickRecord],
     setpoint_m: Option<[f64; 2]>,
+    max_torque_nm: f64,
     dir: &Path,
     title: &str,
 ) -> Result<Vec<PathBuf>, PlotError> {
@@ -132,6 +129,7 @@ pub fn write_plots(
     let plot = Plot {
         records,
         setpoint_m,
+        max_torque_nm,
         title,
     };
     let mut written = Vec::new();
@@ -150,6 +148,8 @@ pub fn write_plots(
 struct Plot<'a> {
     records: &'a [TickRecord],
     setpoint_m: Option<[f64; 2]>,
+    /// The motors' limit (`[motors] max_torque_nm`) \[N m\].
+    max_torque_nm: f64,
     title: &'a str,
 }
 
@@ -496,7 +496,7 @@ fn draw_torques<DB: DrawingBackend>(
         .iter()
         .flatten()
         .map(|p| p.1.abs())
-        .fold(MAX_TORQUE_NM, f64::max);
+        .fold(plot.max_torque_nm, f64::max);
     let time = plot.time_range();
     let mut chart = ChartBuilder::on(root)
         .caption(plot.caption("commanded wheel torques"), (FONT, 28))
@@ -508,7 +508,7 @@ fn draw_torques<DB: DrawingBackend>(
 
     for (label, level, colour) in [
         ("nominal", NOMINAL_TORQUE_NM, GREY),
-        ("maximum", MAX_TORQUE_NM, LIMIT_RED),
+        ("maximum", plot.max_torque_nm, LIMIT_RED),
     ] {
         let label = format!("{label} ±{level} N m");
         let style = colour.stroke_width(2);

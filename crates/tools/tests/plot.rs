@@ -121,7 +121,7 @@ fn near(colour: [u8; 3]) -> impl Fn([u8; 3]) -> bool {
 fn the_three_pictures_are_written_as_png_and_svg() {
     let recs = records(1200);
     let dir = out_dir("step");
-    let files = write_plots(&recs, Some([0.5, 0.3]), &dir, "step to (0.5, 0.3) m").unwrap();
+    let files = write_plots(&recs, Some([0.5, 0.3]), 3.75, &dir, "step to (0.5, 0.3) m").unwrap();
     let names: Vec<String> = files
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
@@ -228,8 +228,8 @@ fn the_three_pictures_are_written_as_png_and_svg() {
 fn the_same_records_give_the_same_pictures() {
     let recs = records(400);
     let (a, b) = (out_dir("same_a"), out_dir("same_b"));
-    let fa = write_plots(&recs, None, &a, "").unwrap();
-    let fb = write_plots(&recs, None, &b, "").unwrap();
+    let fa = write_plots(&recs, None, 3.75, &a, "").unwrap();
+    let fb = write_plots(&recs, None, 3.75, &b, "").unwrap();
     for (x, y) in fa.iter().zip(&fb) {
         assert!(
             std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
@@ -251,7 +251,7 @@ fn a_diverged_run_still_plots() {
         r.tau_command_nm = [f64::NAN; 3];
     }
     let dir = out_dir("diverged");
-    let files = write_plots(&recs, Some([f64::NAN, 0.0]), &dir, "diverged").unwrap();
+    let files = write_plots(&recs, Some([f64::NAN, 0.0]), 3.75, &dir, "diverged").unwrap();
     assert_eq!(files.len(), 6);
     Picture::read(&dir.join("tilt.png"));
 }
@@ -261,7 +261,7 @@ fn a_single_record_plots() {
     let recs = records(1);
     let dir = out_dir("single");
     assert_eq!(
-        write_plots(&recs, Some([0.0, 0.0]), &dir, "one")
+        write_plots(&recs, Some([0.0, 0.0]), 3.75, &dir, "one")
             .unwrap()
             .len(),
         6
@@ -271,7 +271,7 @@ fn a_single_record_plots() {
 #[test]
 fn no_records_is_an_error_naming_the_directory() {
     let dir = out_dir("empty");
-    let err = write_plots(&[], None, &dir, "").unwrap_err();
+    let err = write_plots(&[], None, 3.75, &dir, "").unwrap_err();
     assert!(matches!(err, PlotError::NoRecords { .. }), "{err:?}");
     assert!(err.to_string().contains("empty"), "{err}");
 }
@@ -281,7 +281,7 @@ fn an_unwritable_directory_is_an_error_naming_it() {
     let file = out_dir("blocker");
     std::fs::create_dir_all(file.parent().unwrap()).unwrap();
     std::fs::write(&file, "a file, not a directory").unwrap();
-    let err = write_plots(&records(10), None, &file.join("sub"), "").unwrap_err();
+    let err = write_plots(&records(10), None, 3.75, &file.join("sub"), "").unwrap_err();
     assert!(matches!(err, PlotError::CreateDir { .. }), "{err:?}");
     assert!(err.to_string().contains("blocker"), "{err}");
 }

@@ -279,6 +279,7 @@ fn sweep(args: &SweepArgs) -> Result<ExitCode> {
             PlantForm::Nonlinear
         },
         siso_position_control: args.position_control,
+        max_torque_nm: loaded.config.motors.max_torque_nm,
         ..StepOptions::default()
     };
     let s = run_sweep(

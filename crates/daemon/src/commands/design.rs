@@ -260,10 +260,24 @@ pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
             let loaded = args.model.load()?;
             let mut reports = Vec::new();
             if args.controller != ControllerArg::Siso {
-                reports.push(check_lqr(&loaded.model, &loaded.config.lqr)?.0);
+                reports.push(
+                    check_lqr(
+                        &loaded.model,
+                        &loaded.config.lqr,
+                        loaded.config.motors.max_torque_nm,
+                    )?
+                    .0,
+                );
             }
             if args.controller != ControllerArg::Lqr {
-                reports.push(check_siso(&loaded.model, &SisoSpec::thesis())?.0);
+                reports.push(
+                    check_siso(
+                        &loaded.model,
+                        &SisoSpec::thesis(),
+                        loaded.config.motors.max_torque_nm,
+                    )?
+                    .0,
+                );
             }
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&reports)?);

@@ -27,7 +27,7 @@ use bbr_io::{
 };
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
-use bbr_robot::assemble::{LoopChoices, MpcPlannerMode, supervise};
+use bbr_robot::assemble::{LoopChoices, MpcPlannerMode};
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::driver::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
 use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
@@ -35,6 +35,7 @@ use bbr_robot::loop_record::LoopRecord;
 use bbr_robot::safety::Mode;
 use bbr_robot::supervisor::{DaemonCommand, Supervisor};
 use bbr_robot::timing_stats::TimingSummary;
+use bbr_sim::noise::NoiseKind;
 use bbr_sim::robot::SimRobot;
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::{LoopJudge, Summary};
@@ -54,27 +55,6 @@ const LINK_LATE_MS: u64 = 8;
 /// How long to wait for the first IMU sample and motor feedback.
 const START_TIMEOUT: Duration = Duration::from_secs(3);
 
-/// The controller on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum RunController {
-    /// The LQR.
-    Lqr,
-    /// The SISO cascade.
-    Siso,
-    /// The model-predictive position controller (`[mpc]`; the planner on
-    /// its own thread), tracked by the LQR.
-    Mpc,
-}
-
-/// The estimator on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum RunEstimator {
-    /// The complementary filter and odometry (the thesis).
-    Complementary,
-    /// The Kalman filters.
-    Kalman,
-}
-
 /// The motor drivers on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -84,15 +64,6 @@ pub enum MotorDriver {
     /// ODrives (two ports: wheels 1, 2 on axes 0, 1 of the first, wheel 3 on
     /// axis 0 of the second; or three ports, axis 0 of each).
     Odrive,
-}
-
-/// The virtual robot's sensor noise.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum VirtualNoise {
-    /// Ideal sensors.
-    Off,
-    /// The thesis's noise and vibrations.
-    Thesis,
 }
 
 /// `bbr run` arguments.
@@ -133,10 +104,10 @@ pub struct RunArgs {
     duration: Option<f64>,
     /// The controller at start (default: the config's [controller] kind).
     #[arg(long, value_enum)]
-    controller: Option<RunController>,
+    controller: Option<ControllerKind>,
     /// The estimator (default: the config's).
     #[arg(long, value_enum)]
-    estimator: Option<RunEstimator>,
+    estimator: Option<EstimatorKind>,
     /// The tilt beyond which the loop faults [deg] (default: the config's
     /// [safety] max_tilt_deg, 20).
     #[arg(long)]
@@ -159,7 +130,7 @@ pub struct RunArgs {
     no_telemetry: bool,
     /// The virtual robot's sensor noise.
     #[arg(long, value_enum, default_value = "thesis")]
-    noise: VirtualNoise,
+    noise: NoiseKind,
     /// The virtual robot's noise seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -457,17 +428,8 @@ enum RunLink {
 /// The loop's choices from the config and the flags.
 fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopChoices> {
     let c = &loaded.config.controller;
-    let controller = match args.controller {
-        Some(RunController::Lqr) => ControllerKind::Lqr,
-        Some(RunController::Siso) => ControllerKind::Siso,
-        Some(RunController::Mpc) => ControllerKind::Mpc,
-        None => c.kind,
-    };
-    let estimator = match args.estimator {
-        Some(RunEstimator::Complementary) => EstimatorKind::Complementary,
-        Some(RunEstimator::Kalman) => EstimatorKind::Kalman,
-        None => c.estimator,
-    };
+    let controller = args.controller.unwrap_or(c.kind);
+    let estimator = args.estimator.unwrap_or(c.estimator);
     let lqr_gains = match &c.gains_file {
         Some(path) => {
             let path = match (path.is_relative(), args.model.config_path()) {
@@ -495,6 +457,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         mpc: loaded.config.mpc.clone(),
         // In real time the planner has its own thread.
         mpc_planner: MpcPlannerMode::Thread,
+        max_torque_nm: loaded.config.motors.max_torque_nm,
         accel_compensation: AccelCompensation::default(),
     })
 }
@@ -508,9 +471,6 @@ pub fn build_supervisor(
     profile: &SensorProfile,
     max_tilt_deg: Option<f64>,
 ) -> Result<Supervisor> {
-    let lqr = &loaded.config.lqr;
-    let control =
-        crate::runtime::mpc_thread::build_threaded_loop(&loaded.model, lqr, choices, profile)?;
     let mut safety = loaded.config.safety;
     if let Some(t) = max_tilt_deg {
         safety.max_tilt_deg = t;
@@ -519,11 +479,11 @@ pub fn build_supervisor(
             .map_err(|e| anyhow::anyhow!("--max-tilt-deg: {e}"))?;
     }
     let limits = loaded.config.reference.limits()?;
-    supervise(
-        control,
+    crate::runtime::supervised::build_supervisor(
         &loaded.model,
-        lqr,
+        &loaded.config.lqr,
         choices,
+        profile,
         safety.limits(),
         limits,
     )
@@ -766,6 +726,11 @@ fn summarize<L>(
     }
 }
 
+/// Whether the flags ask for the true state (only a simulated robot has it).
+fn choices_need_truth(args: &RunArgs) -> bool {
+    args.estimator == Some(EstimatorKind::Truth)
+}
+
 /// Runs `bbr run`.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if let Some(d) = args.duration {
@@ -784,16 +749,30 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     realtime
         .validate()
         .map_err(|e| anyhow::anyhow!("--realtime-priority/--cpu: {e}"))?;
-    let profile = match (args.virtual_robot, args.noise) {
-        (true, VirtualNoise::Off) => SensorProfile::off(),
-        _ => SensorProfile::thesis(),
+    // On the robot the profile is the thesis's: the estimators' noise model.
+    let noise_kind = if args.virtual_robot {
+        args.noise
+    } else {
+        NoiseKind::Thesis
     };
+    let profile = noise_kind.profile(loaded.config.motors.max_torque_nm);
+    if choices_need_truth(args) && !args.virtual_robot {
+        bail!("--estimator truth needs the simulated robot (--virtual)");
+    }
     let choices = loop_choices(args, &loaded)?;
     let mut supervisor = build_supervisor(&loaded, &choices, &profile, args.max_tilt_deg)?;
-    if args.arm || args.virtual_robot {
-        if let bbr_robot::supervisor::Verdict::Refused(why) = supervisor.command(DaemonCommand::Arm)
-        {
-            bail!("cannot arm: {why}");
+    // The simulated robot is let go balancing, as `bbr sim` starts; the
+    // robot is armed and starts balancing once upright.
+    let start = if args.virtual_robot {
+        Some(DaemonCommand::Release)
+    } else if args.arm {
+        Some(DaemonCommand::Arm)
+    } else {
+        None
+    };
+    if let Some(command) = start {
+        if let bbr_robot::supervisor::Verdict::Refused(why) = supervisor.command(command) {
+            bail!("cannot start: {why}");
         }
     }
     let rate_hz = loaded.config.lqr.loop_rate_hz;
@@ -801,10 +780,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let max_ticks = args.duration.map(|d| (d * rate_hz).round() as u64);
     let stop = stop_on_signals()?;
     let link = open_link(args, &loaded, &profile)?;
-    let noise = match (args.virtual_robot, args.noise) {
-        (false, _) => "robot",
-        (true, VirtualNoise::Off) => "off",
-        (true, VirtualNoise::Thesis) => "thesis",
+    let noise = if args.virtual_robot {
+        args.noise.name()
+    } else {
+        "robot"
     };
     let dt_s = 1.0 / rate_hz;
     let log_path = args.log.clone().or(loaded.config.logging.mcap.clone());

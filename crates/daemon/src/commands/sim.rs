@@ -5,73 +5,19 @@ use anyhow::{Context, Result, bail};
 use bbr_core::control::AllocationMethod;
 use bbr_core::control::qp_allocate::DEFAULT_YAW_WEIGHT;
 use bbr_log::LogWriter;
-use bbr_plant::sensors::profile::SensorProfile;
 use bbr_robot::assemble::{LoopChoices, MpcPlannerMode};
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
+use bbr_robot::settings::AllocationKind;
+use bbr_sim::noise::NoiseKind;
 use bbr_sim::record::TickRecord;
 use bbr_sim::run::{SimSetup, run_records};
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::Summary;
 use bbr_tools::design::gains_file::params_hash;
 use bbr_tools::plot::write_plots;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::path::PathBuf;
-
-/// The controller on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum SimController {
-    /// The LQR.
-    Lqr,
-    /// The SISO cascade.
-    Siso,
-    /// The model-predictive position controller (`[mpc]`), tracked by the LQR.
-    Mpc,
-    /// No controller.
-    None,
-}
-
-/// The estimator on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum SimEstimator {
-    /// The true state.
-    Truth,
-    /// The complementary filter and odometry (the thesis).
-    Complementary,
-    /// The Kalman filters.
-    Kalman,
-}
-
-/// The noise profile on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum SimNoise {
-    /// Ideal sensors (encoders still quantized).
-    Off,
-    /// The thesis's gyro noise and vibrations (Fig. 5.6, 5.9).
-    Thesis,
-}
-
-/// The torque allocation on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum SimAllocation {
-    /// Each wheel torque clipped to the limit on its own.
-    Clip,
-    /// The saturation-aware QP (yaw weight `--yaw-weight`).
-    Qp,
-}
-
-/// The accelerometer's compensation on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum SimAccelCompensation {
-    /// None: the specific force is taken for gravity (the thesis).
-    None,
-    /// The IMU's acceleration from the linear model (ball and lever arm).
-    Model,
-    /// The IMU's velocity (estimated ball velocity plus ω × p) differenced.
-    Velocity,
-    /// The model, corrected at low frequency by the differenced velocity.
-    Blend,
-}
 
 /// `bbr sim` arguments.
 #[derive(Debug, Args)]
@@ -83,13 +29,13 @@ pub struct SimArgs {
     scenario: ScenarioKind,
     /// The controller.
     #[arg(long, value_enum, default_value = "lqr")]
-    controller: SimController,
+    controller: ControllerKind,
     /// The estimator (default: truth without noise, complementary with).
     #[arg(long, value_enum)]
-    estimator: Option<SimEstimator>,
+    estimator: Option<EstimatorKind>,
     /// The sensors' noise.
     #[arg(long, value_enum, default_value = "off")]
-    noise: SimNoise,
+    noise: NoiseKind,
     /// Simulated duration [s] (default per scenario).
     #[arg(long)]
     duration: Option<f64>,
@@ -122,11 +68,11 @@ pub struct SimArgs {
     no_feedforward: bool,
     /// How wheel torques beyond the motors' limit are handled.
     #[arg(long, value_enum, default_value = "clip")]
-    allocation: SimAllocation,
+    allocation: AllocationKind,
     /// How the attitude filters' accelerometer is compensated for the IMU's
     /// own acceleration.
     #[arg(long, value_enum, default_value = "blend")]
-    accel_compensation: SimAccelCompensation,
+    accel_compensation: AccelCompensation,
     /// The QP allocator's yaw weight relative to the tilt channels' (default
     /// 3: yaw kept first; 1: plain least squares; 1e-4: tilt first, yaw
     /// given up first).
@@ -206,23 +152,13 @@ fn print_summary(s: &Summary) {
 /// Runs `bbr sim`.
 pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     let loaded = args.model.load()?;
-    let profile = match args.noise {
-        SimNoise::Off => SensorProfile::off(),
-        SimNoise::Thesis => SensorProfile::thesis(),
-    };
+    let profile = args.noise.profile(loaded.config.motors.max_torque_nm);
     let estimator = match args.estimator {
-        Some(SimEstimator::Truth) => EstimatorKind::Truth,
-        Some(SimEstimator::Complementary) => EstimatorKind::Complementary,
-        Some(SimEstimator::Kalman) => EstimatorKind::Kalman,
-        None if args.noise == SimNoise::Off => EstimatorKind::Truth,
+        Some(e) => e,
+        None if args.noise == NoiseKind::Off => EstimatorKind::Truth,
         None => EstimatorKind::Complementary,
     };
-    let controller = match args.controller {
-        SimController::Lqr => ControllerKind::Lqr,
-        SimController::Siso => ControllerKind::Siso,
-        SimController::Mpc => ControllerKind::Mpc,
-        SimController::None => ControllerKind::None,
-    };
+    let controller = args.controller;
     let lqr_gains = match &args.gains {
         Some(path) => Some(bbr_tools::design::gains_file::load_gains(
             path,
@@ -233,7 +169,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         None => None,
     };
     if let Some(w) = args.yaw_weight {
-        if args.allocation != SimAllocation::Qp {
+        if args.allocation != AllocationKind::Qp {
             bail!("--yaw-weight needs --allocation qp");
         }
         if !(w.is_finite() && w > 0.0 && w <= 1e4) {
@@ -253,25 +189,18 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             flip_lqr_sign: args.flip_sign,
             lqr_feedforward: !args.no_feedforward,
             allocation: match args.allocation {
-                SimAllocation::Clip => AllocationMethod::Clip,
-                SimAllocation::Qp => AllocationMethod::Qp {
+                AllocationKind::Clip => AllocationMethod::Clip,
+                AllocationKind::Qp => AllocationMethod::Qp {
                     yaw_weight: args.yaw_weight.unwrap_or(DEFAULT_YAW_WEIGHT),
                 },
             },
             mpc: loaded.config.mpc.clone(),
             mpc_planner: MpcPlannerMode::Inline,
-            accel_compensation: match args.accel_compensation {
-                SimAccelCompensation::None => AccelCompensation::None,
-                SimAccelCompensation::Model => AccelCompensation::Model,
-                SimAccelCompensation::Velocity => AccelCompensation::Velocity,
-                SimAccelCompensation::Blend => AccelCompensation::Blend,
-            },
+            max_torque_nm: loaded.config.motors.max_torque_nm,
+            accel_compensation: args.accel_compensation,
         },
         profile,
-        noise_name: match args.noise {
-            SimNoise::Off => "off".into(),
-            SimNoise::Thesis => "thesis".into(),
-        },
+        noise_name: args.noise.name().into(),
         seed: args.seed,
         safety: loaded.config.safety.limits(),
         reference: loaded.config.reference.limits()?,
@@ -333,7 +262,13 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             "{} with {} ({} kinematics)",
             summary.scenario, summary.controller, summary.kinematics
         );
-        write_plots(&records, scenario.setpoint_m(), dir, &title)?;
+        write_plots(
+            &records,
+            scenario.setpoint_m(),
+            loaded.config.motors.max_torque_nm,
+            dir,
+            &title,
+        )?;
     }
     match args.summary_json.as_deref() {
         Some("-") => println!("{}", serde_json::to_string_pretty(&summary)?),

@@ -12,10 +12,9 @@
 //! is done or gone).
 
 use super::model::ModelArgs;
-use super::sim::SimNoise;
 use anyhow::{Context, Result, bail};
 use bbr_plant::model3d::State;
-use bbr_plant::sensors::profile::SensorProfile;
+use bbr_sim::noise::NoiseKind;
 use bbr_sim::virtual_robot::{MotorDevice, VirtualRobot, VirtualRobotSetup};
 use clap::{Args, ValueEnum};
 use std::io::{IsTerminal, Read, Write};
@@ -47,7 +46,7 @@ pub struct VirtualRobotArgs {
     motors: MotorsArg,
     /// The sensors' noise.
     #[arg(long, value_enum, default_value = "thesis")]
-    noise: SimNoise,
+    noise: NoiseKind,
     /// The body's initial pitch [deg] (it is held there until a command
     /// powers a motor).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -87,10 +86,7 @@ pub fn run(args: &VirtualRobotArgs) -> Result<ExitCode> {
     let setup = VirtualRobotSetup {
         params: *loaded.model.params(),
         kinematics: loaded.model.kinematics(),
-        profile: match args.noise {
-            SimNoise::Off => SensorProfile::off(),
-            SimNoise::Thesis => SensorProfile::thesis(),
-        },
+        profile: args.noise.profile(loaded.config.motors.max_torque_nm),
         seed: args.seed,
         x0,
         rate_hz: loaded.config.lqr.loop_rate_hz,
@@ -135,10 +131,7 @@ pub fn run(args: &VirtualRobotArgs) -> Result<ExitCode> {
         },
         paths.motor_ports.join(", "),
         setup.kinematics.name(),
-        match args.noise {
-            SimNoise::Off => "off",
-            SimNoise::Thesis => "thesis",
-        },
+        args.noise.name(),
         args.seed
     );
     let until = args

@@ -13,4 +13,5 @@ pub mod realtime_pacer;
 pub mod replay;
 pub mod rt_setup;
 pub mod serial_link;
+pub mod supervised;
 pub mod telemetry_port;

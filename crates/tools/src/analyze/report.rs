@@ -459,7 +459,7 @@ fn pictures(dir: &Path, s: &Study) -> Result<Vec<PathBuf>, AnalyzeError> {
                             w.label, w.figure
                         ),
                         trace: &run.trace,
-                        max_torque_nm: 3.75,
+                        max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
                     },
                 )?);
             }

@@ -71,7 +71,7 @@ impl Default for StepOptions {
             duration_s: 10.0,
             dt_s: 1e-3,
             control_period_s: 5e-3,
-            max_torque_nm: 3.75,
+            max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
             tilt_limit_deg: 20.0,
             final_band_deg: 1.0,
             siso_position_control: false,

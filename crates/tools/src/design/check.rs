@@ -36,7 +36,6 @@ pub const INVERSE_STEP_RAD: f64 = 10.0 * PI / 180.0;
 /// The settling band \[rad\] (footnote 2: 0.5°).
 pub const SETTLING_BAND_RAD: f64 = 0.5 * PI / 180.0;
 /// The motors' maximum wheel torque \[N m\].
-pub const MAX_TORQUE_NM: f64 = 3.75;
 /// The disturbance runs' amplitudes \[deg\] (Sec. 4.3.4).
 pub const DISTURBANCE_AMPLITUDES_DEG: [f64; 2] = [5.0, 15.0];
 /// The disturbance's frequency \[Hz\].
@@ -245,7 +244,7 @@ fn inverse_step_row(pitch_rad: &[f64], peak_nm: f64, how: &str) -> Row {
         ))
 }
 
-fn saturation_rows(peaks_nm: &[(f64, f64)]) -> Vec<Row> {
+fn saturation_rows(peaks_nm: &[(f64, f64)], max_torque_nm: f64) -> Vec<Row> {
     peaks_nm
         .iter()
         .map(|(amp, peak)| {
@@ -255,7 +254,7 @@ fn saturation_rows(peaks_nm: &[(f64, f64)]) -> Vec<Row> {
                 "peak wheel torque",
             )
             .value(Some(*peak), "N m")
-            .bound("<= 3.75 N m", *peak <= MAX_TORQUE_NM)
+            .bound(&format!("<= {max_torque_nm} N m"), *peak <= max_torque_nm)
             .note(if *peak <= 1.74 {
                 "within the nominal 1.74 N m"
             } else {
@@ -315,7 +314,11 @@ fn db(x: f64) -> f64 {
 }
 
 /// The LQR's requirement table.
-pub fn check_lqr(model: &BallBot, config: &LqrConfig) -> Result<(Report, LqrGains), CheckError> {
+pub fn check_lqr(
+    model: &BallBot,
+    config: &LqrConfig,
+    max_torque_nm: f64,
+) -> Result<(Report, LqrGains), CheckError> {
     let gains = design_lqr(model, config)?;
     let lin = LinearModel::upright(model)?;
     let p = model.params();
@@ -392,7 +395,7 @@ pub fn check_lqr(model: &BallBot, config: &LqrConfig) -> Result<(Report, LqrGain
             (amp, peak)
         })
         .collect();
-    rows.extend(saturation_rows(&peaks));
+    rows.extend(saturation_rows(&peaks, max_torque_nm));
     Ok((
         Report {
             controller: "lqr".into(),
@@ -446,7 +449,11 @@ pub fn siso_loop(
 }
 
 /// The SISO controllers' requirement table.
-pub fn check_siso(model: &BallBot, spec: &SisoSpec) -> Result<(Report, SisoDesign), CheckError> {
+pub fn check_siso(
+    model: &BallBot,
+    spec: &SisoSpec,
+    max_torque_nm: f64,
+) -> Result<(Report, SisoDesign), CheckError> {
     let plants = bbr_robot::assemble::siso_plants(model)?;
     let design = design_siso(&plants, spec)?;
     let att = Requirements::attitude();
@@ -493,7 +500,7 @@ pub fn check_siso(model: &BallBot, spec: &SisoSpec) -> Result<(Report, SisoDesig
             (amp, peak)
         })
         .collect();
-    rows.extend(saturation_rows(&peaks));
+    rows.extend(saturation_rows(&peaks, max_torque_nm));
     Ok((
         Report {
             controller: "siso".into(),
