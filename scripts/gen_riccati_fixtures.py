@@ -10,15 +10,23 @@ Writes, with a fixed seed (the output is reproducible for a given scipy/numpy):
   Q, integrators);
 * crates/core/tests/fixtures/riccati_robot.json: the 10-state ball-balancing
   robot (the "thesis" and the "physical" mass matrices) with Bryson weights,
-  continuous and discretized by zero-order hold at dt = 0.005 s.
+  continuous and discretized by zero-order hold at dt = 0.005 s;
+* crates/core/tests/fixtures/riccati_carex.json: examples of the CAREX
+  collection (Benner, Laub & Mehrmann, TU Chemnitz SPC 95_22, 1995; Abels &
+  Benner, SLICOT Working Note 1999-14, 1999; data as in SLICOT's BB01AD),
+  ill-conditioned and near-marginal parameter choices among them, with the
+  stabilizing solution of the float64 data computed by Newton steps entirely
+  in 80-digit arithmetic from the published closed form where there is one.
 
 Each case holds A, B, Q, R (row-major nested lists), the kind ("care" or
 "dare"), scipy's P (`solve_continuous_are` / `solve_discrete_are`) and a
 reference P refined from scipy's by Newton steps whose residuals are evaluated
 with mpmath at 50 significant digits (the linear solves in float64), with the
-estimated relative error of scipy's P against it.
+estimated relative error of scipy's P against it (the CAREX reference is
+computed as described above instead).
 
-Usage: python3 scripts/gen_riccati_fixtures.py   (needs numpy, scipy, mpmath;
+Usage: python3 scripts/gen_riccati_fixtures.py [carex]   (all three files, or
+with `carex` only the CAREX one; needs numpy, scipy, mpmath;
 `pip install scipy numpy mpmath`). CI does not run it: the fixtures are
 committed.
 """
@@ -26,6 +34,7 @@ committed.
 import json
 import math
 import os
+import sys
 
 import mpmath
 import numpy as np
@@ -325,6 +334,260 @@ def robot_weights():
 
 
 # ---------------------------------------------------------------------------
+# CAREX (Benner, Laub & Mehrmann, SPC 95_22, 1995; Abels & Benner, SLICOT
+# Working Note 1999-14): our own copies of several published examples.
+# ---------------------------------------------------------------------------
+
+CAREX_DPS = 80
+
+
+def mpf_matrix(rows):
+    return mpmath.matrix([[mpmath.mpf(v) for v in row] for row in rows])
+
+
+def carex_kron_lyapunov(f, rhs):
+    """D with F^T D + D F = rhs, by the Kronecker form in mpmath (n <= ~12)."""
+    n = f.rows
+    size = n * n
+    big = mpmath.zeros(size, size)
+    for i in range(n):
+        for j in range(n):
+            row = i * n + j  # D[i, j]
+            for k in range(n):
+                # (F^T D)[i, j] = sum_k F[k, i] D[k, j]
+                big[row, k * n + j] += f[k, i]
+                # (D F)[i, j] = sum_k D[i, k] F[k, j]
+                big[row, i * n + k] += f[k, j]
+    vec = mpmath.matrix([rhs[i, j] for i in range(n) for j in range(n)])
+    sol = mpmath.lu_solve(big, vec)
+    d = mpmath.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            d[i, j] = sol[i * n + j]
+    return mp_sym(d)
+
+
+def carex_reference(a, b, q, r, x0, steps=6):
+    """The stabilizing solution of the CARE with the float64 data (a, b, q,
+    r), by Newton-Kleinman steps entirely in CAREX_DPS-digit arithmetic
+    (Kronecker-form Lyapunov solves) from x0 (an mpmath matrix: the
+    published closed form, or scipy's answer where there is none)."""
+    with mpmath.workdps(CAREX_DPS):
+        am, bm, qm, rm = to_mp(a), to_mp(b), to_mp(q), to_mp(r)
+        g = bm * mpmath.inverse(rm) * bm.T
+        p = mp_sym(x0)
+        for _ in range(steps):
+            res = am.T * p + p * am - p * g * p + qm
+            f = am - g * p
+            p = mp_sym(p + carex_kron_lyapunov(f, -res))
+        res = am.T * p + p * am - p * g * p + qm
+        scale = 2 * mp_fro(am.T * p) + mp_fro(p * g * p) + mp_fro(qm)
+        return p, float(mp_fro(res) / scale)
+
+
+def carex_cases():
+    """(name, description, A, B, Q, R, published X as an mpmath matrix or
+    None). The data are float64; where the collection gives X in closed form
+    it is evaluated at CAREX_DPS digits from the float64 parameters."""
+    mp = mpmath.mpf
+    sqrt = mpmath.sqrt
+    cases = []
+    with mpmath.workdps(CAREX_DPS):
+        # Ex. 1.1 (Laub 1979, Ex. 1): double integrator.
+        a = np.array([[0.0, 1.0], [0.0, 0.0]])
+        b = np.array([[0.0], [1.0]])
+        q = np.diag([1.0, 2.0])
+        r = np.eye(1)
+        x = mpf_matrix([[2, 1], [1, 2]])
+        cases.append(("carex_1_1", "Laub 1979, Ex. 1", a, b, q, r, x))
+        # Ex. 1.2 (Laub 1979, Ex. 2): uncontrollable-unobservable data.
+        a = np.array([[4.0, 3.0], [-4.5, -3.5]])
+        b = np.array([[1.0], [-1.0]])
+        q = np.array([[9.0, 6.0], [6.0, 4.0]])
+        t = 1 + sqrt(2)
+        x = mpf_matrix([[9, 6], [6, 4]]) * t
+        cases.append(("carex_1_2", "Laub 1979, Ex. 2", a, b, q, r, x))
+        # Ex. 2.1 (Arnold & Laub 1984, Ex. 1): (A, B) unstabilizable as eps -> 0.
+        for eps in [1e-6]:
+            e = mp(eps)
+            a = np.diag([1.0, -2.0])
+            b = np.array([[eps], [0.0]])
+            c = np.array([[1.0, 1.0]])
+            q = c.T @ c
+            t = sqrt(1 + e * e)
+            x12 = 1 / (2 + t)
+            x = mpmath.matrix(
+                [[(1 + t) / (e * e), x12], [x12, (1 - e * x12) * (1 + e * x12) / 4]]
+            )
+            cases.append(
+                (f"carex_2_1_eps{eps:g}", "Arnold & Laub 1984, Ex. 1, eps = %g" % eps, a, b, q, r, x)
+            )
+        # Ex. 2.3 (Kenney, Laub & Wette 1989, Ex. 2): ill-conditioned as eps -> oo;
+        # as eps -> 0 the first state becomes uncontrollable and the closed
+        # loop has an eigenvalue near -eps (near-marginal).
+        for eps in [1e7, 5e-13]:
+            e = mp(eps)
+            a = np.array([[0.0, eps], [0.0, 0.0]])
+            b = np.array([[0.0], [1.0]])
+            q = np.eye(2)
+            t = sqrt(1 + 2 * e)
+            x = mpmath.matrix([[t / e, 1], [1, t]])
+            cases.append(
+                (
+                    f"carex_2_3_eps{eps:g}",
+                    "Kenney, Laub & Wette 1989, Ex. 2, eps = %g" % eps,
+                    a,
+                    b,
+                    q,
+                    r,
+                    x,
+                )
+            )
+        # Ex. 2.4 (Bai & Qian 1994): ill-conditioned Hamiltonian as eps -> 0.
+        for eps in [1e-6]:
+            # A = [[1 + eps, 1], [1, 1 + eps]], B = R = I, Q = eps^2 I; the
+            # closed form is evaluated for the rounded diagonal and Q.
+            d = 1.0 + eps
+            qq = eps * eps
+            a = np.array([[d, 1.0], [1.0, d]])
+            b = np.eye(2)
+            q = qq * np.eye(2)
+            r2 = np.eye(2)
+            # Eigenvectors (1, 1)/sqrt2, (1, -1)/sqrt2 of A with eigenvalues
+            # d + 1, d - 1: scalar CAREs 2 l x - x^2 + q = 0.
+            lp, lm = mp(d) + 1, mp(d) - 1
+            xp = lp + sqrt(lp * lp + mp(qq))
+            xm = lm + sqrt(lm * lm + mp(qq))
+            x = mpmath.matrix([[xp + xm, xp - xm], [xp - xm, xp + xm]]) / 2
+            cases.append(
+                (f"carex_2_4_eps{eps:g}", "Bai & Qian 1994, eps = %g" % eps, a, b, q, r2, x)
+            )
+        # Ex. 2.6 (Petkov, Christov & Konstantinov 1987): increasingly badly
+        # scaled Hamiltonian as eps -> oo. A = eps V diag(1,2,3) V, G = I/eps
+        # (B = I, R = eps I), Q = V diag(1/eps, 1, eps) V, V = I - (2/3) e e^T.
+        for eps in [1e3, 1e7]:
+            e = mp(eps)
+            vm = mpmath.eye(3) - mpmath.ones(3, 3) * mp(2) / 3
+            v = mp_to_np(vm)
+            a = v @ np.diag([eps, 2 * eps, 3 * eps]) @ v
+            q = v @ np.diag([1.0 / eps, 1.0, eps]) @ v
+            a = (a + a.T) / 2
+            q = (q + q.T) / 2
+            b = np.eye(3)
+            r3 = eps * np.eye(3)
+            e2 = e * e
+            xd = mpmath.diag(
+                [e2 + sqrt(e2 * e2 + 1), 2 * e2 + sqrt(4 * e2 * e2 + e), 3 * e2 + e * sqrt(9 * e2 + 1)]
+            )
+            x = vm * xd * vm  # for the exact data; refined for the rounded one
+            cases.append(
+                (f"carex_2_6_eps{eps:g}", "Petkov, Christov & Konstantinov 1987, eps = %g" % eps, a, b, q, r3, x)
+            )
+        # Ex. 2.8 (Arnold & Laub 1984, Ex. 2): poor separation of the
+        # closed-loop spectrum as eps -> 0; no closed form.
+        for eps in [1e-6]:
+            a = np.array(
+                [[-eps, 1, 0, 0], [-1, -eps, 0, 0], [0, 0, eps, 1], [0, 0, -1, eps]], dtype=float
+            )
+            b = np.ones((4, 1))
+            c = np.ones((1, 4))
+            q = c.T @ c
+            cases.append((f"carex_2_8_eps{eps:g}", "Arnold & Laub 1984, Ex. 2, eps = %g" % eps, a, b, q, r, None))
+        # Ex. 3.2 (Laub 1979, Ex. 5): circulant matrices, closed form.
+        n = 8
+        a = -2.0 * np.eye(n)
+        for i in range(n - 1):
+            a[i, i + 1] = a[i + 1, i] = 1.0
+        a[0, n - 1] = a[n - 1, 0] = 1.0
+        w = 2 * mpmath.pi / n
+        cs = [mpmath.cos(w * i) for i in range(n)]
+        lam = [-2 + 2 * c + sqrt(5 + 4 * c * (c - 2)) for c in cs]
+        first = [sum(lam[i] * mpmath.cos(w * i * j) for i in range(n)) / n for j in range(n)]
+        x = mpmath.matrix(n, n)
+        for i in range(n):
+            for j in range(n):
+                x[i, j] = first[(i - j) % n]
+        cases.append((f"carex_3_2_n{n}", "Laub 1979, Ex. 5, n = %d" % n, a, np.eye(n), np.eye(n), np.eye(n), x))
+        # Ex. 4.1 (Laub 1979, Ex. 6): chain of n integrators, ill-conditioned.
+        for n, qq, rr in [(10, 1.0, 1.0)]:
+            a = np.diag(np.ones(n - 1), 1)
+            b = np.zeros((n, 1))
+            b[n - 1, 0] = 1.0
+            q = np.zeros((n, n))
+            q[0, 0] = qq
+            cases.append(
+                (f"carex_4_1_n{n}", "Laub 1979, Ex. 6, n = %d, q = %g, r = %g" % (n, qq, rr), a, b, q, np.array([[rr]]), None)
+            )
+    return cases
+
+
+def make_carex_case(name, description, a, b, q, r, x_published):
+    p_scipy = sla.solve_continuous_are(a, b, q, r)
+    p_scipy_unbalanced = sla.solve_continuous_are(a, b, q, r, balanced=False)
+    x0 = x_published if x_published is not None else to_mp(p_scipy)
+    p_ref, ref_residual = carex_reference(a, b, q, r, x0)
+    with mpmath.workdps(CAREX_DPS):
+        norm_ref = mp_fro(p_ref)
+        err = float(mp_fro(to_mp(p_scipy) - p_ref) / norm_ref)
+        err_unbal = float(mp_fro(to_mp(p_scipy_unbalanced) - p_ref) / norm_ref)
+        published_vs_ref = (
+            float(mp_fro(x_published - p_ref) / norm_ref) if x_published is not None else None
+        )
+        g = to_mp(b) * mpmath.inverse(to_mp(r)) * to_mp(b).T
+        cl = mp_to_np(to_mp(a) - g * p_ref)
+        # The reference as an unevaluated sum hi + lo of float64 matrices, so
+        # that errors below the rounding of hi can be measured.
+        p_ref_lo = mp_to_np(p_ref - to_mp(mp_to_np(p_ref)))
+    eig = np.linalg.eigvals(cl)
+    a_norm = float(np.linalg.norm(a))
+    margin = float(np.min(np.abs(eig.real)))
+    print(
+        f"{name:24s} n={a.shape[0]:2d} scipy_err={err:.2e} (unbalanced {err_unbal:.2e}) "
+        f"published_vs_ref={published_vs_ref if published_vs_ref is None else f'{published_vs_ref:.1e}'} "
+        f"ref_res={ref_residual:.1e} |P|={float(norm_ref):.2e} max_re_cl={float(np.max(eig.real)):.3e}"
+    )
+    return {
+        "name": name,
+        "description": description,
+        "kind": "care",
+        "n": int(a.shape[0]),
+        "m": int(b.shape[1]),
+        "a": a.tolist(),
+        "b": b.tolist(),
+        "q": q.tolist(),
+        "r": r.tolist(),
+        "p": p_scipy.tolist(),
+        "p_reference": mp_to_np(p_ref).tolist(),
+        "p_reference_lo": p_ref_lo.tolist(),
+        "scipy_relative_error": err,
+        "scipy_unbalanced_relative_error": err_unbal,
+        "published_solution": x_published is not None,
+        "published_vs_reference": published_vs_ref,
+        "reference_relative_residual": ref_residual,
+        "closed_loop_eigenvalues_re": [float(v) for v in eig.real],
+        "closed_loop_eigenvalues_im": [float(v) for v in eig.imag],
+        "closed_loop_min_abs_re_over_norm_a": margin / a_norm,
+    }
+
+
+def carex_main():
+    cases = [make_carex_case(*c) for c in carex_cases()]
+    doc = header(
+        "CAREX examples (Benner, Laub & Mehrmann, TU Chemnitz SPC 95_22, 1995; "
+        "Abels & Benner, SLICOT Working Note 1999-14), data as in SLICOT's BB01AD; "
+        "p is scipy's solve_continuous_are (balanced=True), p_reference the "
+        "stabilizing solution of the float64 data by Newton steps in %d-digit "
+        "arithmetic from the published closed form (or scipy's P where none is "
+        "published), rounded to float64, and p_reference_lo what that rounding "
+        "left off; scipy_relative_error = |p - p_reference|_F / |p_reference|_F." % CAREX_DPS
+    )
+    doc["cases"] = cases
+    with open(os.path.join(OUT_DIR, "riccati_carex.json"), "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+
+
+# ---------------------------------------------------------------------------
 
 
 def solve(kind, a, b, q, r):
@@ -432,4 +695,8 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["carex"]:
+        carex_main()
+    else:
+        main()
+        carex_main()
