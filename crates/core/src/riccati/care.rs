@@ -10,13 +10,14 @@
 //! the transform ill-conditioned, or the solve from it fails, the solve is
 //! repeated once with a safe shift above the spectral radius of `A`.
 
+use super::accurate::care_residual;
 use super::dense::{gemm, gemm_symmetric, transpose_to};
 use super::error::RiccatiError;
 use super::hautus::Domain;
-use super::newton::{Evaluation, refine};
+use super::newton::{Evaluation, ResidualPrecision, refine};
 use super::sda::doubling;
 use super::shift::{care_safe_shift, care_shift, cayley};
-use super::validate::{Problem, symmetrize, validate};
+use super::validate::{Problem, validate};
 use super::{RiccatiSolution, finish, solve_checked};
 use nalgebra::DMatrix;
 
@@ -42,7 +43,12 @@ pub fn solve_care(
     let attempt = |gamma: f64| -> Result<RiccatiSolution, RiccatiError> {
         let (a0, g0, h0) = cayley(&problem, gamma)?;
         let start = doubling(a0, g0, h0)?;
-        let refined = refine(start.x, Domain::Continuous, |p| evaluate(&problem, p))?;
+        let refined = refine(
+            start.x,
+            Domain::Continuous,
+            ResidualPrecision::Doubled,
+            |p| evaluate(&problem, p),
+        )?;
         finish(refined, start.steps, Domain::Continuous)
     };
     solve_checked(&problem, Domain::Continuous, || {
@@ -76,14 +82,8 @@ pub(super) fn evaluate(problem: &Problem, p: &DMatrix<f64>) -> Result<Evaluation
     transpose_to(&bt_p, &mut pb);
     let mut pgp = DMatrix::<f64>::zeros(n, n);
     gemm_symmetric(&mut pgp, 1.0, &pb, &gain, 0.0);
-    // Res = AᵀP + PA − PGP + Q, with PA = (AᵀP)ᵀ.
-    let mut residual = DMatrix::<f64>::zeros(n, n);
-    for j in 0..n {
-        for i in 0..n {
-            residual[(i, j)] = at_p[(i, j)] + at_p[(j, i)] - pgp[(i, j)] + problem.q[(i, j)];
-        }
-    }
-    symmetrize(&mut residual);
+    // Res = AᵀP + PA − PGP + Q, in doubled precision (see `accurate`).
+    let residual = care_residual(problem, p);
     let scale = 2.0 * at_p.norm() + pgp.norm() + problem.q.norm();
     let relative_residual = if scale > 0.0 {
         residual.norm() / scale

@@ -11,7 +11,7 @@
 use super::dense::{gemm, gemm_symmetric, transpose_to};
 use super::error::{RiccatiError, RiccatiMatrix};
 use super::hautus::Domain;
-use super::newton::{Evaluation, refine};
+use super::newton::{Evaluation, ResidualPrecision, refine};
 use super::sda::doubling;
 use super::shift::{dare_shift, mobius};
 use super::validate::{Problem, symmetrize, validate};
@@ -44,7 +44,9 @@ pub fn solve_dare(
             mobius(&problem, zeta)?
         };
         let start = doubling(a0, g0, h0)?;
-        let refined = refine(start.x, Domain::Discrete, |p| evaluate(&problem, p))?;
+        let refined = refine(start.x, Domain::Discrete, ResidualPrecision::Working, |p| {
+            evaluate(&problem, p)
+        })?;
         finish(refined, start.steps, Domain::Discrete)
     };
     solve_checked(&problem, Domain::Discrete, || match dare_shift(&problem) {

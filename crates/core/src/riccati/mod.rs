@@ -72,6 +72,7 @@
 //! `‖AᵀPA‖ + ‖P‖ + ‖AᵀPB(R + BᵀPB)⁻¹BᵀPA‖ + ‖Q‖` for the DARE. It is of the
 //! order of the machine precision for a backward-stable solution.
 
+mod accurate;
 mod care;
 mod dare;
 mod dense;

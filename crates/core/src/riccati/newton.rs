@@ -26,7 +26,7 @@ use super::validate::symmetrize;
 use nalgebra::{Complex, DMatrix};
 
 /// Maximum number of Newton steps.
-pub(crate) const MAX_NEWTON_STEPS: usize = 10;
+pub(crate) const MAX_NEWTON_STEPS: usize = 16;
 
 /// Largest relative change `‖F' − F‖_F / ‖F'‖_F` of the closed loop in the
 /// last step for which the eigenvalues are read from the Schur form of the
@@ -70,19 +70,46 @@ fn clearly_stable(eigenvalues: &[Complex<f64>], domain: Domain, scale: f64) -> b
     })
 }
 
+/// How precisely `evaluate` computes the residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ResidualPrecision {
+    /// In float64: the residual of any `P` carries a round-off of order
+    /// `n ε` relative, and the iteration stops when it is reached.
+    Working,
+    /// In doubled precision (`accurate`): the residual is that of the
+    /// float64 `P` itself, and the iteration goes on while the correction
+    /// shrinks, after the relative residual has reached `n ε`.
+    Doubled,
+}
+
 /// Refines `p` (n×n) by Newton steps; `evaluate` computes the residual and
 /// the closed loop of a candidate.
 ///
-/// A step is kept when it decreases the relative residual; the iteration
-/// stops after a step that decreased it by less than half (round-off
-/// reached), or below `n ε` (the round-off of evaluating the residual
-/// itself), or when a step does not decrease it (that step is discarded).
+/// With [`ResidualPrecision::Working`], a step is kept when it decreases the
+/// relative residual; the iteration stops after a step that decreased it by
+/// less than half (round-off reached), or below `n ε` (the round-off of
+/// evaluating the residual itself), or when a step does not decrease it
+/// (that step is discarded).
+///
+/// With [`ResidualPrecision::Doubled`], the residual of an ill-conditioned
+/// problem can be at `n ε` while `P` is still far from the solution (the
+/// error is `sep⁻¹` times the residual), so the size of the correction
+/// `δ = ‖Δ‖_F/‖P‖_F` decides: a step is kept when it decreases the
+/// relative residual, or when the residual is at most `n ε` and `δ` is at
+/// most half the previous one (Newton still converging); the iteration stops
+/// after a step with `δ ≤ ε` (below the rounding of `P`), or with `δ` more
+/// than half the previous one once the residual is at most `n ε` (round-off
+/// reached), or when a step is not kept (it is discarded). Above `n ε` it
+/// goes on while the residual decreases, so that Kleinman's iteration from a
+/// distant stabilizing start (see `care`) has the steps it needs.
 pub(crate) fn refine(
     mut p: DMatrix<f64>,
     domain: Domain,
+    precision: ResidualPrecision,
     evaluate: impl Fn(&DMatrix<f64>) -> Result<Evaluation, RiccatiError>,
 ) -> Result<Refined, RiccatiError> {
     let floor = p.nrows() as f64 * f64::EPSILON;
+    let mut previous_correction = f64::INFINITY;
     let mut evaluation = evaluate(&p)?;
     let mut schur = RealSchur::new(evaluation.closed_loop.clone(), RiccatiMatrix::ClosedLoop)?;
     let mut steps = 0;
@@ -95,21 +122,33 @@ pub(crate) fn refine(
         // A singular step equation leaves `P` as it is; the caller's checks
         // of stability and residual decide on it.
         let Ok(delta) = delta else { break };
+        let correction = delta.norm() / p.norm().max(f64::MIN_POSITIVE);
         let mut candidate = &p + delta;
         symmetrize(&mut candidate);
         let Ok(next) = evaluate(&candidate) else {
             break;
         };
         // NaN compares as not smaller: such a step is discarded too.
-        if next
+        let decreased = next
             .relative_residual
             .partial_cmp(&evaluation.relative_residual)
-            != Some(std::cmp::Ordering::Less)
-        {
+            == Some(std::cmp::Ordering::Less);
+        let contracting = correction <= 0.5 * previous_correction;
+        let (keep, done) = match precision {
+            ResidualPrecision::Working => (
+                decreased,
+                next.relative_residual <= floor
+                    || next.relative_residual > 0.5 * evaluation.relative_residual,
+            ),
+            ResidualPrecision::Doubled => (
+                decreased || (contracting && next.relative_residual <= floor),
+                correction <= f64::EPSILON || (!contracting && next.relative_residual <= floor),
+            ),
+        };
+        if !keep {
             break;
         }
-        let done = next.relative_residual <= floor
-            || next.relative_residual > 0.5 * evaluation.relative_residual;
+        previous_correction = correction;
         let scale = next.closed_loop.norm();
         let moved = (&next.closed_loop - &evaluation.closed_loop).norm() / scale;
         p = candidate;
