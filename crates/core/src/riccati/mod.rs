@@ -73,6 +73,7 @@
 //! order of the machine precision for a backward-stable solution.
 
 mod accurate;
+mod balance;
 mod care;
 mod dare;
 mod dense;
