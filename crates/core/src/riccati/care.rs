@@ -85,7 +85,12 @@ fn solve_balanced(
         closed_loop_eigenvalues: solution.closed_loop_eigenvalues,
         steps: solution.newton_steps,
     };
-    finish(refined, solution.doubling_steps, Domain::Continuous)
+    finish(
+        refined,
+        solution.doubling_steps,
+        Domain::Continuous,
+        problem.a.norm(),
+    )
 }
 
 /// Doubling from the Cayley transform of `start` (the problem itself, or
@@ -104,7 +109,7 @@ fn attempt(
         ResidualPrecision::Doubled,
         |p| evaluate(problem, p),
     )?;
-    finish(refined, doubled.steps, Domain::Continuous)
+    finish(refined, doubled.steps, Domain::Continuous, problem.a.norm())
 }
 
 /// [`attempt`] with the shift of `start`, then with its safe shift.

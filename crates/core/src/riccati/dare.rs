@@ -47,7 +47,7 @@ pub fn solve_dare(
         let refined = refine(start.x, Domain::Discrete, ResidualPrecision::Working, |p| {
             evaluate(&problem, p)
         })?;
-        finish(refined, start.steps, Domain::Discrete)
+        finish(refined, start.steps, Domain::Discrete, problem.a.norm())
     };
     solve_checked(&problem, Domain::Discrete, || match dare_shift(&problem) {
         Some(zeta) if zeta.abs() >= MIN_MOBIUS_SHIFT && zeta.abs() < 1.0 => {

@@ -173,12 +173,20 @@ pub enum RiccatiError {
     },
 
     /// The computed gain does not stabilize the plant.
-    #[error("closed loop {matrix} of the computed solution is not stable: eigenvalue {eigenvalue}")]
+    #[error(
+        "closed loop {matrix} of the computed solution is not stable: eigenvalue {eigenvalue}, \
+         {relative_margin:.3e} past the stability boundary (Re lambda / |A|_F for the CARE, \
+         |lambda| - 1 for the DARE): the problem is this close to marginal"
+    )]
     NotStabilizing {
         /// `A − B K`.
         matrix: RiccatiMatrix,
-        /// An eigenvalue with `Re ≥ 0` (CARE) or `|λ| ≥ 1` (DARE).
+        /// The eigenvalue of the closed loop nearest the unstable side: the
+        /// largest `Re λ` (CARE) or `|λ|` (DARE); `Re λ ≥ 0` or `|λ| ≥ 1`.
         eigenvalue: Complex<f64>,
+        /// How far past the boundary it is, relative: `Re λ / ‖A‖_F`
+        /// (CARE) or `|λ| − 1` (DARE), `≥ 0` (NaN if the eigenvalue is).
+        relative_margin: f64,
     },
 
     /// The refined solution still leaves a residual above the accepted bound.

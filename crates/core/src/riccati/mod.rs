@@ -178,24 +178,36 @@ fn solve_checked(
     }
 }
 
-/// Accepts or refuses a refined solution.
+/// Accepts or refuses a refined solution; `a_norm` is `‖A‖_F`, the scale
+/// of the margin reported for an unstable closed loop.
 fn finish(
     refined: Refined,
     doubling_steps: usize,
     domain: Domain,
+    a_norm: f64,
 ) -> Result<RiccatiSolution, RiccatiError> {
-    let unstable = refined
+    // The eigenvalue nearest the unstable side, and how far past the
+    // boundary it is (NaN first).
+    let margin = |l: &Complex<f64>| match domain {
+        Domain::Continuous => l.re / a_norm.max(f64::MIN_POSITIVE),
+        Domain::Discrete => l.norm() - 1.0,
+    };
+    let worst = refined
         .closed_loop_eigenvalues
         .iter()
-        .find(|l| match domain {
-            Domain::Continuous => l.re.is_nan() || l.re >= 0.0,
-            Domain::Discrete => l.norm().is_nan() || l.norm() >= 1.0,
-        })
-        .copied();
-    if let Some(eigenvalue) = unstable {
+        .map(|l| (*l, margin(l)))
+        .max_by(|x, y| {
+            x.1.is_nan()
+                .cmp(&y.1.is_nan())
+                .then(x.1.partial_cmp(&y.1).unwrap_or(std::cmp::Ordering::Equal))
+        });
+    if let Some((eigenvalue, relative_margin)) = worst
+        && (relative_margin.is_nan() || relative_margin >= 0.0)
+    {
         return Err(RiccatiError::NotStabilizing {
             matrix: RiccatiMatrix::ClosedLoop,
             eigenvalue,
+            relative_margin,
         });
     }
     let relative_residual = refined.evaluation.relative_residual;
@@ -237,28 +249,50 @@ mod tests {
     #[test]
     fn acceptance_refuses_unstable_loops_and_large_residuals() {
         let stable = Complex::new(-0.5, 0.0);
-        assert!(finish(refined(stable, 1e-15), 3, Domain::Continuous).is_ok());
-        match finish(refined(stable, 2e-9), 3, Domain::Continuous) {
+        assert!(finish(refined(stable, 1e-15), 3, Domain::Continuous, 1.0).is_ok());
+        match finish(refined(stable, 2e-9), 3, Domain::Continuous, 1.0) {
             Err(e @ RiccatiError::ResidualTooLarge { .. }) => {
                 assert!(e.to_string().contains("exceeds 1.0e-9"), "{e}");
             }
             other => panic!("{other:?}"),
         }
-        match finish(refined(stable, f64::NAN), 3, Domain::Continuous) {
+        match finish(refined(stable, f64::NAN), 3, Domain::Continuous, 1.0) {
             Err(RiccatiError::ResidualTooLarge { .. }) => {}
             other => panic!("{other:?}"),
         }
         let marginal = Complex::new(0.0, 2.0);
-        match finish(refined(marginal, 1e-15), 3, Domain::Continuous) {
+        match finish(refined(marginal, 1e-15), 3, Domain::Continuous, 1.0) {
             Err(e @ RiccatiError::NotStabilizing { .. }) => {
                 assert!(e.to_string().contains("A - B K"), "{e}");
             }
             other => panic!("{other:?}"),
         }
+        // The message says how close to marginal: Re λ / ‖A‖_F.
+        let just_unstable = Complex::new(3e-13, 1.0);
+        match finish(refined(just_unstable, 1e-15), 3, Domain::Continuous, 2.0) {
+            Err(
+                e @ RiccatiError::NotStabilizing {
+                    relative_margin, ..
+                },
+            ) => {
+                assert_eq!(relative_margin, 1.5e-13);
+                assert!(
+                    e.to_string()
+                        .contains("1.500e-13 past the stability boundary"),
+                    "{e}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
         // -0.5 is stable in both senses; -1 is not in discrete time.
-        assert!(finish(refined(stable, 1e-15), 3, Domain::Discrete).is_ok());
+        assert!(finish(refined(stable, 1e-15), 3, Domain::Discrete, 1.0).is_ok());
         assert!(matches!(
-            finish(refined(Complex::new(-1.0, 0.0), 1e-15), 3, Domain::Discrete),
+            finish(
+                refined(Complex::new(-1.0, 0.0), 1e-15),
+                3,
+                Domain::Discrete,
+                1.0
+            ),
             Err(RiccatiError::NotStabilizing { .. })
         ));
     }
