@@ -26,15 +26,25 @@
 //!    eigenvalues of `A` are only computed, and `(A, B)` only tested, if the
 //!    solve fails or leaves a closed-loop eigenvalue within the tolerance of
 //!    the stability boundary (see `solve_checked`).
-//! 3. **Spectral shift** (`shift`): the CARE is mapped to a discrete-time
+//! 3. **Balancing** (`balance`, CARE only): a symplectic diagonal scaling of
+//!    the Hamiltonian, `diag(D, D⁻¹)` from a Parlett–Reinsch balancing of
+//!    `|ℋ|` as in scipy's `solve_continuous_are(balanced=True)` (Benner,
+//!    *SIAM J. Sci. Comput.* 22(5), 2001), and a scaling of `G` against `Q`,
+//!    all by powers of 2 (exact); steps 4 to 7 run on the balanced problem,
+//!    and on the original one if they fail there.
+//! 4. **Spectral shift** (`shift`): the CARE is mapped to a discrete-time
 //!    problem in standard symplectic form by a Cayley transform of its
 //!    Hamiltonian (Chu, Fan & Lin 2005); the DARE, already in that form, gets
 //!    a Möbius transform of its symplectic pencil that spreads the
 //!    closed-loop poles crowding `1` in sampled plants. Both shifts are set to
 //!    the geometric mean of the closed-loop poles, read off a determinant
 //!    before solving; if that shift fails, the solve is repeated once with a
-//!    safe one.
-//! 4. **Doubling** (`sda`): the structure-preserving doubling algorithm on
+//!    safe one. If that fails too, the CARE's doubling is started from the
+//!    problem with `Q + α‖Q‖_F I` (`α` = 10⁻⁸, 10⁻⁶, 10⁻⁴ in turn), whose
+//!    stabilizing solution lies above the sought one with a closed loop
+//!    further from the axis, and step 6 is Kleinman's iteration from there
+//!    (near-marginal problems: CAREX Ex. 2.8).
+//! 5. **Doubling** (`sda`): the structure-preserving doubling algorithm on
 //!    `P = H + Aᵀ P (I + G P)⁻¹ A` (Chu, Fan, Lin & Wang, "Structure-preserving
 //!    algorithms for periodic discrete-time algebraic Riccati equations",
 //!    *Int. J. Control* 77(8), 2004; Chu, Fan & Lin, "A structure-preserving
@@ -43,19 +53,30 @@
 //!    Doubling Algorithms for Nonlinear Matrix Equations*, SIAM 2018):
 //!    quadratic convergence, no inverse of `A`, `O(n³)` per step, no
 //!    allocation in the loop.
-//! 5. **Newton refinement** (`newton`, `lyapunov`): Newton–Kleinman steps for
+//! 6. **Newton refinement** (`newton`, `lyapunov`): Newton–Kleinman steps for
 //!    the CARE (Kleinman, *IEEE TAC* 13(1), 1968), Hewer steps for the DARE
 //!    (Hewer, *IEEE TAC* 16(4), 1971), in correction form, each solving a
 //!    Lyapunov or Stein equation by Bartels–Stewart on the real Schur form of
 //!    the closed loop (Bartels & Stewart, *Comm. ACM* 15(9), 1972). At least
-//!    one step is always computed; steps go on while the relative residual
-//!    decreases (a step that does not decrease it is discarded, and the
-//!    iteration stops after one that gains less than a factor 2 or reaches
-//!    `n ε`, the round-off of evaluating the residual).
-//! 6. **Acceptance**: every closed-loop eigenvalue strictly stable
+//!    one step is always computed. DARE: steps go on while the relative
+//!    residual decreases (a step that does not decrease it is discarded, and
+//!    the iteration stops after one that gains less than a factor 2 or
+//!    reaches `n ε`, the round-off of evaluating the residual). CARE: the
+//!    residual is evaluated in doubled precision (`accurate`), so that the
+//!    iteration converges to the rounded solution of ill-conditioned problems
+//!    instead of stalling at `ε/sep`; a step is also kept, and the iteration
+//!    goes on, while the residual is at `n ε` and the correction `‖ΔP‖/‖P‖`
+//!    at least halves, and it stops on a correction below `ε` or one that no
+//!    longer halves.
+//! 7. **Acceptance**: every closed-loop eigenvalue strictly stable
 //!    (`Re λ < 0`, or `|λ| < 1`), and relative residual at most
 //!    [`MAX_RELATIVE_RESIDUAL`]; otherwise [`RiccatiError::NotStabilizing`]
-//!    or [`RiccatiError::ResidualTooLarge`].
+//!    (which gives the eigenvalue nearest the unstable side and how far past
+//!    the boundary it is, `Re λ/‖A‖_F` or `|λ| − 1`) or
+//!    [`RiccatiError::ResidualTooLarge`]. A near-marginal problem that is
+//!    solved is reported like any other: its closed-loop eigenvalues (the
+//!    one nearest the axis tells how near) and its relative residual are in
+//!    the [`RiccatiSolution`].
 //!
 //! The closed-loop eigenvalues returned are those of the real Schur form of
 //! `A − B K` computed for the last Newton step; when that step moved the

@@ -1,0 +1,202 @@
+//! The CARE on examples of the CAREX collection, against scipy.
+//!
+//! Sources of the problems (our own copies, written from the published
+//! definitions):
+//!
+//! * P. Benner, A. J. Laub and V. Mehrmann, "A collection of benchmark
+//!   examples for the numerical solution of algebraic Riccati equations I:
+//!   continuous-time case", Technical Report SPC 95_22, TU Chemnitz-Zwickau,
+//!   1995;
+//! * J. Abels and P. Benner, "CAREX — a collection of benchmark examples for
+//!   continuous-time algebraic Riccati equations (version 2.0)", SLICOT
+//!   Working Note 1999-14, 1999, whose data and closed-form solutions are
+//!   those of SLICOT's generator `BB01AD` (read, not copied, for Ex. 1.1, 1.2,
+//!   2.1, 2.3, 2.4, 2.6, 2.8, 3.2 and 4.1).
+//!
+//! The fixture `tests/fixtures/riccati_carex.json` is written by
+//! `scripts/gen_riccati_fixtures.py carex`: the float64 data, scipy's
+//! `solve_continuous_are` (with its default `balanced=True`), and the
+//! stabilizing solution of the float64 data computed by Newton steps in
+//! 80-digit arithmetic from the published closed form (from scipy's answer
+//! for Ex. 2.8 and 4.1, which have none), with scipy's relative error
+//! against it.
+//!
+//! The test asserts, for every case, `err_bbr ≤ max(10 · err_scipy, floor)`
+//! (and, as a regression bound on what the solver achieves, `err_bbr ≤
+//! floor`), where `floor` = [`ROUNDING_FLOOR_ULPS`]` · n · ε`: rounding the exact
+//! solution to float64 alone costs up to `ε/2` relative, and evaluating the
+//! residual of a well-conditioned problem a few `n ε` more, so no float64
+//! solver can promise less than a small multiple of `n ε`; where scipy is
+//! already at that level, ten times its error would demand better than the
+//! arithmetic allows.
+
+use bbr_core::riccati::{RiccatiError, RiccatiSolution, solve_care};
+use nalgebra::DMatrix;
+use serde::Deserialize;
+
+/// Multiple of `n ε` below which no error is asked for (see the module
+/// documentation).
+const ROUNDING_FLOOR_ULPS: f64 = 8.0;
+
+/// How many times scipy's error bbr may have.
+const SCIPY_FACTOR: f64 = 10.0;
+
+#[derive(Deserialize)]
+struct Fixture {
+    cases: Vec<Case>,
+}
+
+#[derive(Deserialize)]
+struct Case {
+    name: String,
+    description: String,
+    n: usize,
+    a: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+    q: Vec<Vec<f64>>,
+    r: Vec<Vec<f64>>,
+    p_reference: Vec<Vec<f64>>,
+    p_reference_lo: Vec<Vec<f64>>,
+    scipy_relative_error: f64,
+    published_solution: bool,
+    closed_loop_min_abs_re_over_norm_a: f64,
+    closed_loop_eigenvalues_re: Vec<f64>,
+}
+
+fn mat(rows: &[Vec<f64>]) -> DMatrix<f64> {
+    let nrows = rows.len();
+    let ncols = rows.first().map_or(0, Vec::len);
+    DMatrix::from_fn(nrows, ncols, |i, j| rows[i][j])
+}
+
+fn fixture() -> Fixture {
+    serde_json::from_str(include_str!("fixtures/riccati_carex.json")).expect("fixture parses")
+}
+
+#[test]
+fn carex_problems_are_solved_within_ten_times_scipys_error() {
+    let fixture = fixture();
+    assert!(fixture.cases.len() >= 6);
+    // The collection's ill-conditioned and near-marginal cases are there.
+    assert!(fixture.cases.iter().any(|c| c.scipy_relative_error > 1e-12));
+    assert!(
+        fixture
+            .cases
+            .iter()
+            .any(|c| c.closed_loop_min_abs_re_over_norm_a < 1e-11)
+    );
+    assert!(
+        fixture
+            .cases
+            .iter()
+            .filter(|c| c.published_solution)
+            .count()
+            >= 6
+    );
+    let mut failures = Vec::new();
+    for case in &fixture.cases {
+        let (a, b, q, r) = (mat(&case.a), mat(&case.b), mat(&case.q), mat(&case.r));
+        let p_ref = mat(&case.p_reference);
+        let p_ref_lo = mat(&case.p_reference_lo);
+        let floor = ROUNDING_FLOOR_ULPS * case.n as f64 * f64::EPSILON;
+        let bound = (SCIPY_FACTOR * case.scipy_relative_error).max(floor);
+        match solve_care(&a, &b, &q, &r) {
+            Ok(sol) => {
+                // ‖P − (hi + lo)‖ / ‖hi‖, the difference taken in float64
+                // first (exact for the entries that agree to a few ulps).
+                let err = (&sol.p - &p_ref - &p_ref_lo).norm() / p_ref.norm();
+                check_near_marginal(case, &sol, &a);
+                let max_re = sol
+                    .closed_loop_eigenvalues
+                    .iter()
+                    .map(|l| l.re)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                eprintln!(
+                    "{:22} bbr {err:.2e} scipy {:.2e} bound {bound:.1e} residual {:.1e} max Re(cl) {max_re:.3e} doubling {} newton {}  ({})",
+                    case.name,
+                    case.scipy_relative_error,
+                    sol.relative_residual,
+                    sol.doubling_steps,
+                    sol.newton_steps,
+                    case.description
+                );
+                if err.is_nan() || err > bound {
+                    failures.push(format!("{}: error {err:.2e} > {bound:.2e}", case.name));
+                }
+                // What the doubled-precision Newton refinement achieves, kept
+                // as a regression bound: the rounded solution, to the floor.
+                if err > floor {
+                    failures.push(format!(
+                        "{}: error {err:.2e} above the rounding floor {floor:.2e}",
+                        case.name
+                    ));
+                }
+            }
+            Err(e) => {
+                eprintln!("{:22} refused: {e}", case.name);
+                failures.push(format!("{}: refused: {e}", case.name));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Near-marginal problems are solved, not refused, and the solution reports
+/// what tells how near: the closed-loop eigenvalues (the one nearest the
+/// axis to within the accuracy its conditioning allows) and the residual.
+fn check_near_marginal(case: &Case, sol: &RiccatiSolution, a: &DMatrix<f64>) {
+    if case.closed_loop_min_abs_re_over_norm_a >= NEAR_MARGINAL {
+        return;
+    }
+    let reference = case
+        .closed_loop_eigenvalues_re
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let got = sol
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    // ε‖A − BK‖ absolute on the eigenvalue, times a margin for its
+    // condition number (the closed loops here are near-normal): far below
+    // the distance 5·10⁻¹³ to the axis.
+    let tolerance = 10.0 * f64::EPSILON * (a - &case_b(case) * &sol.k).norm();
+    assert!(
+        got < 0.0 && (got - reference).abs() <= tolerance,
+        "{}: max Re(closed loop) {got:e}, reference {reference:e}",
+        case.name
+    );
+    assert!(
+        sol.relative_residual <= 1e-15,
+        "{}: residual {:e}",
+        case.name,
+        sol.relative_residual
+    );
+}
+
+/// Below this `min |Re λ| / ‖A‖_F` of the closed loop a case counts as
+/// near-marginal.
+const NEAR_MARGINAL: f64 = 1e-11;
+
+fn case_b(case: &Case) -> DMatrix<f64> {
+    mat(&case.b)
+}
+
+/// A problem that is marginal, not just near it, is refused: here `A` has
+/// an uncontrollable mode at `+10⁻¹³`, and the error names it (the message
+/// of a closed loop found unstable, which says how far past the axis it is,
+/// is tested in `bbr_core::riccati`'s unit tests).
+#[test]
+fn a_marginal_uncontrollable_mode_is_refused_by_name() {
+    let a = DMatrix::from_row_slice(2, 2, &[1e-13, 0.0, 0.0, 1.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+    let q = DMatrix::identity(2, 2);
+    let r = DMatrix::identity(1, 1);
+    match solve_care(&a, &b, &q, &r) {
+        Err(RiccatiError::NotStabilizable { eigenvalue, .. }) => {
+            assert_eq!(eigenvalue.re, 1e-13);
+        }
+        other => panic!("{other:?}"),
+    }
+}
