@@ -189,6 +189,27 @@ pub enum RiccatiError {
         relative_margin: f64,
     },
 
+    /// The closed loop is stable as computed, but within round-off of the
+    /// stability boundary (see
+    /// [`MARGINAL_BAND_ULPS`](super::MARGINAL_BAND_ULPS)): neither its
+    /// stability nor the solution can be vouched for.
+    #[error(
+        "closed loop A - B K of the computed solution is within round-off of marginal: \
+         eigenvalue {eigenvalue}, Re lambda / |A|_F = {relative_margin:.3e}, inside the \
+         round-off band {band:.1e} (|lambda| - 1 for the DARE); the problem is this close to \
+         marginal"
+    )]
+    MarginallyStable {
+        /// The closed-loop eigenvalue nearest the boundary.
+        eigenvalue: Complex<f64>,
+        /// `Re λ / ‖A‖_F` (CARE) or `|λ| − 1` (DARE), negative.
+        relative_margin: f64,
+        /// The half-width of the band in the same units:
+        /// `MARGINAL_BAND_ULPS · ε ‖A − B K‖_F`, divided by `‖A‖_F` for the
+        /// CARE.
+        band: f64,
+    },
+
     /// The refined solution still leaves a residual above the accepted bound.
     #[error(
         "relative residual {relative_residual:.3e} of the Riccati equation in (A, B, Q, R) exceeds {tolerance:.1e}"

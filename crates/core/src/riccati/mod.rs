@@ -73,10 +73,13 @@
 //!    [`MAX_RELATIVE_RESIDUAL`]; otherwise [`RiccatiError::NotStabilizing`]
 //!    (which gives the eigenvalue nearest the unstable side and how far past
 //!    the boundary it is, `Re λ/‖A‖_F` or `|λ| − 1`) or
-//!    [`RiccatiError::ResidualTooLarge`]. A near-marginal problem that is
-//!    solved is reported like any other: its closed-loop eigenvalues (the
-//!    one nearest the axis tells how near) and its relative residual are in
-//!    the [`RiccatiSolution`].
+//!    [`RiccatiError::ResidualTooLarge`]. A closed loop computed stable but
+//!    within the round-off band of [`MARGINAL_BAND_ULPS`]` · ε ‖A − B K‖_F`
+//!    of the boundary is refused too, with
+//!    [`RiccatiError::MarginallyStable`] and its margin. A near-marginal
+//!    problem outside that band is solved and reported like any other: its
+//!    closed-loop eigenvalues (the one nearest the axis tells how near) and
+//!    its relative residual are in the [`RiccatiSolution`].
 //!
 //! The closed-loop eigenvalues returned are those of the real Schur form of
 //! `A − B K` computed for the last Newton step; when that step moved the
@@ -131,6 +134,18 @@ pub const HAUTUS_TOLERANCE: f64 = 1e-8;
 
 /// Largest relative residual of an accepted solution.
 pub const MAX_RELATIVE_RESIDUAL: f64 = 1e-9;
+
+/// Width of the round-off band around the stability boundary, in units of
+/// `ε ‖A − B K‖_F`: a closed-loop eigenvalue computed inside it (`Re λ`
+/// above `−MARGINAL_BAND_ULPS · ε ‖A − B K‖_F`, or `|λ|` above
+/// `1 − MARGINAL_BAND_ULPS · ε ‖A − B K‖_F`) is refused with
+/// [`RiccatiError::MarginallyStable`]. A backward-stable eigenvalue solver
+/// computes `λ` to `ε ‖A − B K‖_F` times its condition number; inside the
+/// band, the sign of its distance to the boundary is not known for
+/// condition numbers of 100 or more, and neither is the solution (CAREX
+/// Ex. 2.8 with `ε = 10⁻⁷`, closed loop `−4.8·10⁻¹⁵ ± i`: a `P` off by 70%
+/// has a relative residual of `2·10⁻¹⁵` and a closed loop computed stable).
+pub const MARGINAL_BAND_ULPS: f64 = 100.0;
 
 /// The stabilizing solution of an algebraic Riccati equation.
 #[derive(Debug, Clone, PartialEq)]
@@ -222,14 +237,27 @@ fn finish(
                 .cmp(&y.1.is_nan())
                 .then(x.1.partial_cmp(&y.1).unwrap_or(std::cmp::Ordering::Equal))
         });
-    if let Some((eigenvalue, relative_margin)) = worst
-        && (relative_margin.is_nan() || relative_margin >= 0.0)
-    {
-        return Err(RiccatiError::NotStabilizing {
-            matrix: RiccatiMatrix::ClosedLoop,
-            eigenvalue,
-            relative_margin,
-        });
+    if let Some((eigenvalue, relative_margin)) = worst {
+        if relative_margin.is_nan() || relative_margin >= 0.0 {
+            return Err(RiccatiError::NotStabilizing {
+                matrix: RiccatiMatrix::ClosedLoop,
+                eigenvalue,
+                relative_margin,
+            });
+        }
+        // The round-off band, in the units of the margin.
+        let band_abs = MARGINAL_BAND_ULPS * f64::EPSILON * refined.evaluation.closed_loop.norm();
+        let band = match domain {
+            Domain::Continuous => band_abs / a_norm.max(f64::MIN_POSITIVE),
+            Domain::Discrete => band_abs,
+        };
+        if relative_margin > -band {
+            return Err(RiccatiError::MarginallyStable {
+                eigenvalue,
+                relative_margin,
+                band,
+            });
+        }
     }
     let relative_residual = refined.evaluation.relative_residual;
     if relative_residual.is_nan() || relative_residual > MAX_RELATIVE_RESIDUAL {
@@ -265,6 +293,36 @@ mod tests {
             closed_loop_eigenvalues: vec![eigenvalue],
             steps: 1,
         }
+    }
+
+    #[test]
+    fn closed_loops_within_round_off_of_the_axis_are_refused() {
+        // ‖A − B K‖_F = 1 here (the 1×1 closed loop −1e-15): the band is
+        // 100 ε = 2.2e-14 relative to ‖A‖_F = 1.
+        let mut r = refined(Complex::new(-1e-15, 0.0), 1e-16);
+        r.evaluation.closed_loop = DMatrix::from_element(1, 1, 1.0);
+        match finish(r, 3, Domain::Continuous, 1.0) {
+            Err(
+                e @ RiccatiError::MarginallyStable {
+                    relative_margin,
+                    band,
+                    ..
+                },
+            ) => {
+                assert_eq!(relative_margin, -1e-15);
+                assert_eq!(band, MARGINAL_BAND_ULPS * f64::EPSILON);
+                assert!(
+                    e.to_string().contains(
+                        "Re lambda / |A|_F = -1.000e-15, inside the round-off band 2.2e-14"
+                    ),
+                    "{e}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut r = refined(Complex::new(-1e-12, 1.0), 1e-16);
+        r.evaluation.closed_loop = DMatrix::from_element(1, 1, 1.0);
+        assert!(finish(r, 3, Domain::Continuous, 1.0).is_ok());
     }
 
     #[test]
