@@ -367,7 +367,7 @@ def carex_kron_lyapunov(f, rhs):
     return mp_sym(d)
 
 
-def carex_reference(a, b, q, r, x0, steps=6):
+def carex_reference(a, b, q, r, x0, steps=12):
     """The stabilizing solution of the CARE with the float64 data (a, b, q,
     r), by Newton-Kleinman steps entirely in CAREX_DPS-digit arithmetic
     (Kronecker-form Lyapunov solves) from x0 (an mpmath matrix: the
@@ -379,7 +379,10 @@ def carex_reference(a, b, q, r, x0, steps=6):
         for _ in range(steps):
             res = am.T * p + p * am - p * g * p + qm
             f = am - g * p
-            p = mp_sym(p + carex_kron_lyapunov(f, -res))
+            d = carex_kron_lyapunov(f, -res)
+            p = mp_sym(p + d)
+            if mp_fro(d) <= mpmath.mpf(10) ** (-CAREX_DPS + 10) * mp_fro(p):
+                break
         res = am.T * p + p * am - p * g * p + qm
         scale = 2 * mp_fro(am.T * p) + mp_fro(p * g * p) + mp_fro(qm)
         return p, float(mp_fro(res) / scale)
@@ -408,7 +411,7 @@ def carex_cases():
         x = mpf_matrix([[9, 6], [6, 4]]) * t
         cases.append(("carex_1_2", "Laub 1979, Ex. 2", a, b, q, r, x))
         # Ex. 2.1 (Arnold & Laub 1984, Ex. 1): (A, B) unstabilizable as eps -> 0.
-        for eps in [1e-6]:
+        for eps in [1e-6, 1e-8]:
             e = mp(eps)
             a = np.diag([1.0, -2.0])
             b = np.array([[eps], [0.0]])
@@ -425,7 +428,7 @@ def carex_cases():
         # Ex. 2.3 (Kenney, Laub & Wette 1989, Ex. 2): ill-conditioned as eps -> oo;
         # as eps -> 0 the first state becomes uncontrollable and the closed
         # loop has an eigenvalue near -eps (near-marginal).
-        for eps in [1e7, 5e-13]:
+        for eps in [1e7, 1e9, 5e-13]:
             e = mp(eps)
             a = np.array([[0.0, eps], [0.0, 0.0]])
             b = np.array([[0.0], [1.0]])
@@ -444,7 +447,7 @@ def carex_cases():
                 )
             )
         # Ex. 2.4 (Bai & Qian 1994): ill-conditioned Hamiltonian as eps -> 0.
-        for eps in [1e-6]:
+        for eps in [1e-6, 1e-8]:
             # A = [[1 + eps, 1], [1, 1 + eps]], B = R = I, Q = eps^2 I; the
             # closed form is evaluated for the rounded diagonal and Q.
             d = 1.0 + eps
@@ -465,7 +468,7 @@ def carex_cases():
         # Ex. 2.6 (Petkov, Christov & Konstantinov 1987): increasingly badly
         # scaled Hamiltonian as eps -> oo. A = eps V diag(1,2,3) V, G = I/eps
         # (B = I, R = eps I), Q = V diag(1/eps, 1, eps) V, V = I - (2/3) e e^T.
-        for eps in [1e3, 1e7]:
+        for eps in [1e3, 1e5, 1e7]:
             e = mp(eps)
             vm = mpmath.eye(3) - mpmath.ones(3, 3) * mp(2) / 3
             v = mp_to_np(vm)
@@ -485,7 +488,7 @@ def carex_cases():
             )
         # Ex. 2.8 (Arnold & Laub 1984, Ex. 2): poor separation of the
         # closed-loop spectrum as eps -> 0; no closed form.
-        for eps in [1e-6]:
+        for eps in [1e-6, 1e-7]:
             a = np.array(
                 [[-eps, 1, 0, 0], [-1, -eps, 0, 0], [0, 0, eps, 1], [0, 0, -1, eps]], dtype=float
             )
@@ -509,7 +512,7 @@ def carex_cases():
                 x[i, j] = first[(i - j) % n]
         cases.append((f"carex_3_2_n{n}", "Laub 1979, Ex. 5, n = %d" % n, a, np.eye(n), np.eye(n), np.eye(n), x))
         # Ex. 4.1 (Laub 1979, Ex. 6): chain of n integrators, ill-conditioned.
-        for n, qq, rr in [(10, 1.0, 1.0)]:
+        for n, qq, rr in [(10, 1.0, 1.0), (21, 1.0, 1.0)]:
             a = np.diag(np.ones(n - 1), 1)
             b = np.zeros((n, 1))
             b[n - 1, 0] = 1.0
@@ -523,13 +526,20 @@ def carex_cases():
 
 def make_carex_case(name, description, a, b, q, r, x_published):
     p_scipy = sla.solve_continuous_are(a, b, q, r)
-    p_scipy_unbalanced = sla.solve_continuous_are(a, b, q, r, balanced=False)
+    try:
+        p_scipy_unbalanced = sla.solve_continuous_are(a, b, q, r, balanced=False)
+    except np.linalg.LinAlgError:
+        p_scipy_unbalanced = None
     x0 = x_published if x_published is not None else to_mp(p_scipy)
     p_ref, ref_residual = carex_reference(a, b, q, r, x0)
     with mpmath.workdps(CAREX_DPS):
         norm_ref = mp_fro(p_ref)
         err = float(mp_fro(to_mp(p_scipy) - p_ref) / norm_ref)
-        err_unbal = float(mp_fro(to_mp(p_scipy_unbalanced) - p_ref) / norm_ref)
+        err_unbal = (
+            float(mp_fro(to_mp(p_scipy_unbalanced) - p_ref) / norm_ref)
+            if p_scipy_unbalanced is not None
+            else None
+        )
         published_vs_ref = (
             float(mp_fro(x_published - p_ref) / norm_ref) if x_published is not None else None
         )
@@ -542,7 +552,7 @@ def make_carex_case(name, description, a, b, q, r, x_published):
     a_norm = float(np.linalg.norm(a))
     margin = float(np.min(np.abs(eig.real)))
     print(
-        f"{name:24s} n={a.shape[0]:2d} scipy_err={err:.2e} (unbalanced {err_unbal:.2e}) "
+        f"{name:24s} n={a.shape[0]:2d} scipy_err={err:.2e} (unbalanced {err_unbal if err_unbal is None else f'{err_unbal:.2e}'}) "
         f"published_vs_ref={published_vs_ref if published_vs_ref is None else f'{published_vs_ref:.1e}'} "
         f"ref_res={ref_residual:.1e} |P|={float(norm_ref):.2e} max_re_cl={float(np.max(eig.real)):.3e}"
     )

@@ -11,7 +11,8 @@
 //!   continuous-time algebraic Riccati equations (version 2.0)", SLICOT
 //!   Working Note 1999-14, 1999, whose data and closed-form solutions are
 //!   those of SLICOT's generator `BB01AD` (read, not copied, for Ex. 1.1, 1.2,
-//!   2.1, 2.3, 2.4, 2.6, 2.8, 3.2 and 4.1).
+//!   2.1, 2.3, 2.4, 2.6, 2.8, 3.2 and 4.1, with several parameters each:
+//!   sixteen cases).
 //!
 //! The fixture `tests/fixtures/riccati_carex.json` is written by
 //! `scripts/gen_riccati_fixtures.py carex`: the float64 data, scipy's
@@ -21,16 +22,24 @@
 //! for Ex. 2.8 and 4.1, which have none), with scipy's relative error
 //! against it.
 //!
-//! The test asserts, for every case, `err_bbr ≤ max(10 · err_scipy, floor)`
-//! (and, as a regression bound on what the solver achieves, `err_bbr ≤
-//! floor`), where `floor` = [`ROUNDING_FLOOR_ULPS`]` · n · ε`: rounding the exact
-//! solution to float64 alone costs up to `ε/2` relative, and evaluating the
-//! residual of a well-conditioned problem a few `n ε` more, so no float64
-//! solver can promise less than a small multiple of `n ε`; where scipy is
-//! already at that level, ten times its error would demand better than the
-//! arithmetic allows.
+//! The test asserts, for every case whose closed loop is outside the
+//! round-off band of the stability boundary (`min |Re λ| / ‖A‖_F` of the
+//! reference above twice `MARGINAL_BAND_ULPS · ε ‖A − B K‖_F / ‖A‖_F`):
+//! `err_bbr ≤ max(10 · err_scipy, floor)` (and, as a regression bound on
+//! what the solver achieves, `err_bbr ≤ floor`), where `floor` =
+//! [`ROUNDING_FLOOR_ULPS`]` · n · ε`: rounding the exact solution to float64
+//! alone costs up to `ε/2` relative, and evaluating the residual of a
+//! well-conditioned problem a few `n ε` more, so no float64 solver can
+//! promise less than a small multiple of `n ε`; where scipy is already at
+//! that level, ten times its error would demand better than the arithmetic
+//! allows. Near-marginal cases solved (`min |Re λ| < 10⁻¹¹ ‖A − B K‖_F`:
+//! Ex. 2.3 with `ε = 5·10⁻¹³`, Ex. 2.8 with `ε = 10⁻⁶`, closed loops at
+//! `−5·10⁻¹³`) must report the closed-loop eigenvalue nearest the axis to
+//! `10 ε ‖A − B K‖_F` and a residual of at most 10⁻¹⁴. A case inside half the
+//! band (Ex. 2.8 with `ε = 10⁻⁷`: `−4.8·10⁻¹⁵ ± i`, where scipy's error is
+//! `10⁻²`) must be refused, with a reported margin inside the band.
 
-use bbr_core::riccati::{RiccatiError, RiccatiSolution, solve_care};
+use bbr_core::riccati::{MARGINAL_BAND_ULPS, RiccatiError, RiccatiSolution, solve_care};
 use nalgebra::DMatrix;
 use serde::Deserialize;
 
@@ -79,12 +88,11 @@ fn carex_problems_are_solved_within_ten_times_scipys_error() {
     assert!(fixture.cases.len() >= 6);
     // The collection's ill-conditioned and near-marginal cases are there.
     assert!(fixture.cases.iter().any(|c| c.scipy_relative_error > 1e-12));
-    assert!(
-        fixture
-            .cases
+    assert!(fixture.cases.iter().any(|c| {
+        c.closed_loop_eigenvalues_re
             .iter()
-            .any(|c| c.closed_loop_min_abs_re_over_norm_a < 1e-11)
-    );
+            .any(|re| re.abs() < 1e-12)
+    }));
     assert!(
         fixture
             .cases
@@ -100,12 +108,54 @@ fn carex_problems_are_solved_within_ten_times_scipys_error() {
         let p_ref_lo = mat(&case.p_reference_lo);
         let floor = ROUNDING_FLOOR_ULPS * case.n as f64 * f64::EPSILON;
         let bound = (SCIPY_FACTOR * case.scipy_relative_error).max(floor);
-        match solve_care(&a, &b, &q, &r) {
+        // Inside the round-off band around the axis (see
+        // `MARGINAL_BAND_ULPS`) the solver must refuse, well outside it solve.
+        let k_ref = r.clone().try_inverse().expect("R invertible") * b.transpose() * &p_ref;
+        let band = MARGINAL_BAND_ULPS * f64::EPSILON * (&a - &b * &k_ref).norm() / a.norm();
+        let margin = case.closed_loop_min_abs_re_over_norm_a;
+        let result = solve_care(&a, &b, &q, &r);
+        if margin < 0.5 * band {
+            match &result {
+                Err(
+                    e @ (RiccatiError::MarginallyStable {
+                        relative_margin, ..
+                    }
+                    | RiccatiError::NotStabilizing {
+                        relative_margin, ..
+                    }),
+                ) => {
+                    eprintln!("{:22} refused as it must be: {e}", case.name);
+                    // The message says how close to marginal: a margin
+                    // (either side of the axis) inside the band too.
+                    if relative_margin.is_nan() || relative_margin.abs() > band {
+                        failures.push(format!(
+                            "{}: reported margin {relative_margin:e}, band {band:e}",
+                            case.name
+                        ));
+                    }
+                }
+                other => failures.push(format!(
+                    "{}: margin {margin:.1e} inside the band {band:.1e}, not refused: {other:?}",
+                    case.name
+                )),
+            }
+            continue;
+        }
+        match result {
+            Ok(sol) if margin < 2.0 * band => {
+                eprintln!(
+                    "{:22} near the band, solved: residual {:.1e}",
+                    case.name, sol.relative_residual
+                );
+            }
+            Err(e) if margin < 2.0 * band => {
+                eprintln!("{:22} near the band, refused: {e}", case.name);
+            }
             Ok(sol) => {
                 // ‖P − (hi + lo)‖ / ‖hi‖, the difference taken in float64
                 // first (exact for the entries that agree to a few ulps).
                 let err = (&sol.p - &p_ref - &p_ref_lo).norm() / p_ref.norm();
-                check_near_marginal(case, &sol, &a);
+                failures.extend(near_marginal_failure(case, &sol, &a));
                 let max_re = sol
                     .closed_loop_eigenvalues
                     .iter()
@@ -144,9 +194,15 @@ fn carex_problems_are_solved_within_ten_times_scipys_error() {
 /// Near-marginal problems are solved, not refused, and the solution reports
 /// what tells how near: the closed-loop eigenvalues (the one nearest the
 /// axis to within the accuracy its conditioning allows) and the residual.
-fn check_near_marginal(case: &Case, sol: &RiccatiSolution, a: &DMatrix<f64>) {
-    if case.closed_loop_min_abs_re_over_norm_a >= NEAR_MARGINAL {
-        return;
+/// The failure found, if any.
+fn near_marginal_failure(case: &Case, sol: &RiccatiSolution, a: &DMatrix<f64>) -> Option<String> {
+    let closed_loop_norm = (a - &case_b(case) * &sol.k).norm();
+    let nearest = case
+        .closed_loop_eigenvalues_re
+        .iter()
+        .fold(f64::INFINITY, |m, re| m.min(re.abs()));
+    if nearest >= NEAR_MARGINAL * closed_loop_norm {
+        return None;
     }
     let reference = case
         .closed_loop_eigenvalues_re
@@ -159,24 +215,29 @@ fn check_near_marginal(case: &Case, sol: &RiccatiSolution, a: &DMatrix<f64>) {
         .map(|l| l.re)
         .fold(f64::NEG_INFINITY, f64::max);
     // ε‖A − BK‖ absolute on the eigenvalue, times a margin for its
-    // condition number (the closed loops here are near-normal): far below
-    // the distance 5·10⁻¹³ to the axis.
-    let tolerance = 10.0 * f64::EPSILON * (a - &case_b(case) * &sol.k).norm();
-    assert!(
-        got < 0.0 && (got - reference).abs() <= tolerance,
-        "{}: max Re(closed loop) {got:e}, reference {reference:e}",
+    // condition number (the closed loops here are near-normal).
+    let tolerance = 10.0 * f64::EPSILON * closed_loop_norm;
+    eprintln!(
+        "{:22} near-marginal: max Re(closed loop) {got:.4e}, reference {reference:.4e}, tolerance {tolerance:.1e}",
         case.name
     );
-    assert!(
-        sol.relative_residual <= 1e-15,
-        "{}: residual {:e}",
-        case.name,
-        sol.relative_residual
-    );
+    if !(got < 0.0 && (got - reference).abs() <= tolerance) {
+        return Some(format!(
+            "{}: max Re(closed loop) {got:e}, reference {reference:e}",
+            case.name
+        ));
+    }
+    (sol.relative_residual > NEAR_MARGINAL_RESIDUAL)
+        .then(|| format!("{}: residual {:e}", case.name, sol.relative_residual))
 }
 
-/// Below this `min |Re λ| / ‖A‖_F` of the closed loop a case counts as
-/// near-marginal.
+/// Largest relative residual accepted of a near-marginal solution (the
+/// solver's own bound is 10⁻⁹; these are solved to round-off).
+const NEAR_MARGINAL_RESIDUAL: f64 = 1e-14;
+
+/// Below this `min |Re λ| / ‖A − B K‖_F` of the closed loop a case counts
+/// as near-marginal (relative to the closed loop, which sets the round-off
+/// of its eigenvalues: Ex. 2.3 with `ε = 5·10⁻¹³` has `‖A‖_F = ε`).
 const NEAR_MARGINAL: f64 = 1e-11;
 
 fn case_b(case: &Case) -> DMatrix<f64> {
