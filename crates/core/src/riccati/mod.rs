@@ -26,15 +26,25 @@
 //!    eigenvalues of `A` are only computed, and `(A, B)` only tested, if the
 //!    solve fails or leaves a closed-loop eigenvalue within the tolerance of
 //!    the stability boundary (see `solve_checked`).
-//! 3. **Spectral shift** (`shift`): the CARE is mapped to a discrete-time
+//! 3. **Balancing** (`balance`, CARE only): a symplectic diagonal scaling of
+//!    the Hamiltonian, `diag(D, D⁻¹)` from a Parlett–Reinsch balancing of
+//!    `|ℋ|` as in scipy's `solve_continuous_are(balanced=True)` (Benner,
+//!    *SIAM J. Sci. Comput.* 22(5), 2001), and a scaling of `G` against `Q`,
+//!    all by powers of 2 (exact); steps 4 to 7 run on the balanced problem,
+//!    and on the original one if they fail there.
+//! 4. **Spectral shift** (`shift`): the CARE is mapped to a discrete-time
 //!    problem in standard symplectic form by a Cayley transform of its
 //!    Hamiltonian (Chu, Fan & Lin 2005); the DARE, already in that form, gets
 //!    a Möbius transform of its symplectic pencil that spreads the
 //!    closed-loop poles crowding `1` in sampled plants. Both shifts are set to
 //!    the geometric mean of the closed-loop poles, read off a determinant
 //!    before solving; if that shift fails, the solve is repeated once with a
-//!    safe one.
-//! 4. **Doubling** (`sda`): the structure-preserving doubling algorithm on
+//!    safe one. If that fails too, the CARE's doubling is started from the
+//!    problem with `Q + α‖Q‖_F I` (`α` = 10⁻⁸, 10⁻⁶, 10⁻⁴ in turn), whose
+//!    stabilizing solution lies above the sought one with a closed loop
+//!    further from the axis, and step 6 is Kleinman's iteration from there
+//!    (near-marginal problems: CAREX Ex. 2.8).
+//! 5. **Doubling** (`sda`): the structure-preserving doubling algorithm on
 //!    `P = H + Aᵀ P (I + G P)⁻¹ A` (Chu, Fan, Lin & Wang, "Structure-preserving
 //!    algorithms for periodic discrete-time algebraic Riccati equations",
 //!    *Int. J. Control* 77(8), 2004; Chu, Fan & Lin, "A structure-preserving
@@ -43,19 +53,33 @@
 //!    Doubling Algorithms for Nonlinear Matrix Equations*, SIAM 2018):
 //!    quadratic convergence, no inverse of `A`, `O(n³)` per step, no
 //!    allocation in the loop.
-//! 5. **Newton refinement** (`newton`, `lyapunov`): Newton–Kleinman steps for
+//! 6. **Newton refinement** (`newton`, `lyapunov`): Newton–Kleinman steps for
 //!    the CARE (Kleinman, *IEEE TAC* 13(1), 1968), Hewer steps for the DARE
 //!    (Hewer, *IEEE TAC* 16(4), 1971), in correction form, each solving a
 //!    Lyapunov or Stein equation by Bartels–Stewart on the real Schur form of
 //!    the closed loop (Bartels & Stewart, *Comm. ACM* 15(9), 1972). At least
-//!    one step is always computed; steps go on while the relative residual
-//!    decreases (a step that does not decrease it is discarded, and the
-//!    iteration stops after one that gains less than a factor 2 or reaches
-//!    `n ε`, the round-off of evaluating the residual).
-//! 6. **Acceptance**: every closed-loop eigenvalue strictly stable
+//!    one step is always computed. DARE: steps go on while the relative
+//!    residual decreases (a step that does not decrease it is discarded, and
+//!    the iteration stops after one that gains less than a factor 2 or
+//!    reaches `n ε`, the round-off of evaluating the residual). CARE: the
+//!    residual is evaluated in doubled precision (`accurate`), so that the
+//!    iteration converges to the rounded solution of ill-conditioned problems
+//!    instead of stalling at `ε/sep`; a step is also kept, and the iteration
+//!    goes on, while the residual is at `n ε` and the correction `‖ΔP‖/‖P‖`
+//!    at least halves, and it stops on a correction below `ε` or one that no
+//!    longer halves.
+//! 7. **Acceptance**: every closed-loop eigenvalue strictly stable
 //!    (`Re λ < 0`, or `|λ| < 1`), and relative residual at most
 //!    [`MAX_RELATIVE_RESIDUAL`]; otherwise [`RiccatiError::NotStabilizing`]
-//!    or [`RiccatiError::ResidualTooLarge`].
+//!    (which gives the eigenvalue nearest the unstable side and how far past
+//!    the boundary it is, `Re λ/‖A‖_F` or `|λ| − 1`) or
+//!    [`RiccatiError::ResidualTooLarge`]. A closed loop computed stable but
+//!    within the round-off band of [`MARGINAL_BAND_ULPS`]` · ε ‖A − B K‖_F`
+//!    of the boundary is refused too, with
+//!    [`RiccatiError::MarginallyStable`] and its margin. A near-marginal
+//!    problem outside that band is solved and reported like any other: its
+//!    closed-loop eigenvalues (the one nearest the axis tells how near) and
+//!    its relative residual are in the [`RiccatiSolution`].
 //!
 //! The closed-loop eigenvalues returned are those of the real Schur form of
 //! `A − B K` computed for the last Newton step; when that step moved the
@@ -72,6 +96,8 @@
 //! `‖AᵀPA‖ + ‖P‖ + ‖AᵀPB(R + BᵀPB)⁻¹BᵀPA‖ + ‖Q‖` for the DARE. It is of the
 //! order of the machine precision for a backward-stable solution.
 
+mod accurate;
+mod balance;
 mod care;
 mod dare;
 mod dense;
@@ -108,6 +134,18 @@ pub const HAUTUS_TOLERANCE: f64 = 1e-8;
 
 /// Largest relative residual of an accepted solution.
 pub const MAX_RELATIVE_RESIDUAL: f64 = 1e-9;
+
+/// Width of the round-off band around the stability boundary, in units of
+/// `ε ‖A − B K‖_F`: a closed-loop eigenvalue computed inside it (`Re λ`
+/// above `−MARGINAL_BAND_ULPS · ε ‖A − B K‖_F`, or `|λ|` above
+/// `1 − MARGINAL_BAND_ULPS · ε ‖A − B K‖_F`) is refused with
+/// [`RiccatiError::MarginallyStable`]. A backward-stable eigenvalue solver
+/// computes `λ` to `ε ‖A − B K‖_F` times its condition number; inside the
+/// band, the sign of its distance to the boundary is not known for
+/// condition numbers of 100 or more, and neither is the solution (CAREX
+/// Ex. 2.8 with `ε = 10⁻⁷`, closed loop `−4.8·10⁻¹⁵ ± i`: a `P` off by 70%
+/// has a relative residual of `2·10⁻¹⁵` and a closed loop computed stable).
+pub const MARGINAL_BAND_ULPS: f64 = 100.0;
 
 /// The stabilizing solution of an algebraic Riccati equation.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,25 +214,50 @@ fn solve_checked(
     }
 }
 
-/// Accepts or refuses a refined solution.
+/// Accepts or refuses a refined solution; `a_norm` is `‖A‖_F`, the scale
+/// of the margin reported for an unstable closed loop.
 fn finish(
     refined: Refined,
     doubling_steps: usize,
     domain: Domain,
+    a_norm: f64,
 ) -> Result<RiccatiSolution, RiccatiError> {
-    let unstable = refined
+    // The eigenvalue nearest the unstable side, and how far past the
+    // boundary it is (NaN first).
+    let margin = |l: &Complex<f64>| match domain {
+        Domain::Continuous => l.re / a_norm.max(f64::MIN_POSITIVE),
+        Domain::Discrete => l.norm() - 1.0,
+    };
+    let worst = refined
         .closed_loop_eigenvalues
         .iter()
-        .find(|l| match domain {
-            Domain::Continuous => l.re.is_nan() || l.re >= 0.0,
-            Domain::Discrete => l.norm().is_nan() || l.norm() >= 1.0,
-        })
-        .copied();
-    if let Some(eigenvalue) = unstable {
-        return Err(RiccatiError::NotStabilizing {
-            matrix: RiccatiMatrix::ClosedLoop,
-            eigenvalue,
+        .map(|l| (*l, margin(l)))
+        .max_by(|x, y| {
+            x.1.is_nan()
+                .cmp(&y.1.is_nan())
+                .then(x.1.partial_cmp(&y.1).unwrap_or(std::cmp::Ordering::Equal))
         });
+    if let Some((eigenvalue, relative_margin)) = worst {
+        if relative_margin.is_nan() || relative_margin >= 0.0 {
+            return Err(RiccatiError::NotStabilizing {
+                matrix: RiccatiMatrix::ClosedLoop,
+                eigenvalue,
+                relative_margin,
+            });
+        }
+        // The round-off band, in the units of the margin.
+        let band_abs = MARGINAL_BAND_ULPS * f64::EPSILON * refined.evaluation.closed_loop.norm();
+        let band = match domain {
+            Domain::Continuous => band_abs / a_norm.max(f64::MIN_POSITIVE),
+            Domain::Discrete => band_abs,
+        };
+        if relative_margin > -band {
+            return Err(RiccatiError::MarginallyStable {
+                eigenvalue,
+                relative_margin,
+                band,
+            });
+        }
     }
     let relative_residual = refined.evaluation.relative_residual;
     if relative_residual.is_nan() || relative_residual > MAX_RELATIVE_RESIDUAL {
@@ -233,30 +296,82 @@ mod tests {
     }
 
     #[test]
+    fn closed_loops_within_round_off_of_the_axis_are_refused() {
+        // ‖A − B K‖_F = 1 here (the 1×1 closed loop −1e-15): the band is
+        // 100 ε = 2.2e-14 relative to ‖A‖_F = 1.
+        let mut r = refined(Complex::new(-1e-15, 0.0), 1e-16);
+        r.evaluation.closed_loop = DMatrix::from_element(1, 1, 1.0);
+        match finish(r, 3, Domain::Continuous, 1.0) {
+            Err(
+                e @ RiccatiError::MarginallyStable {
+                    relative_margin,
+                    band,
+                    ..
+                },
+            ) => {
+                assert_eq!(relative_margin, -1e-15);
+                assert_eq!(band, MARGINAL_BAND_ULPS * f64::EPSILON);
+                assert!(
+                    e.to_string().contains(
+                        "Re lambda / |A|_F = -1.000e-15, inside the round-off band 2.2e-14"
+                    ),
+                    "{e}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut r = refined(Complex::new(-1e-12, 1.0), 1e-16);
+        r.evaluation.closed_loop = DMatrix::from_element(1, 1, 1.0);
+        assert!(finish(r, 3, Domain::Continuous, 1.0).is_ok());
+    }
+
+    #[test]
     fn acceptance_refuses_unstable_loops_and_large_residuals() {
         let stable = Complex::new(-0.5, 0.0);
-        assert!(finish(refined(stable, 1e-15), 3, Domain::Continuous).is_ok());
-        match finish(refined(stable, 2e-9), 3, Domain::Continuous) {
+        assert!(finish(refined(stable, 1e-15), 3, Domain::Continuous, 1.0).is_ok());
+        match finish(refined(stable, 2e-9), 3, Domain::Continuous, 1.0) {
             Err(e @ RiccatiError::ResidualTooLarge { .. }) => {
                 assert!(e.to_string().contains("exceeds 1.0e-9"), "{e}");
             }
             other => panic!("{other:?}"),
         }
-        match finish(refined(stable, f64::NAN), 3, Domain::Continuous) {
+        match finish(refined(stable, f64::NAN), 3, Domain::Continuous, 1.0) {
             Err(RiccatiError::ResidualTooLarge { .. }) => {}
             other => panic!("{other:?}"),
         }
         let marginal = Complex::new(0.0, 2.0);
-        match finish(refined(marginal, 1e-15), 3, Domain::Continuous) {
+        match finish(refined(marginal, 1e-15), 3, Domain::Continuous, 1.0) {
             Err(e @ RiccatiError::NotStabilizing { .. }) => {
                 assert!(e.to_string().contains("A - B K"), "{e}");
             }
             other => panic!("{other:?}"),
         }
+        // The message says how close to marginal: Re λ / ‖A‖_F.
+        let just_unstable = Complex::new(3e-13, 1.0);
+        match finish(refined(just_unstable, 1e-15), 3, Domain::Continuous, 2.0) {
+            Err(
+                e @ RiccatiError::NotStabilizing {
+                    relative_margin, ..
+                },
+            ) => {
+                assert_eq!(relative_margin, 1.5e-13);
+                assert!(
+                    e.to_string()
+                        .contains("1.500e-13 past the stability boundary"),
+                    "{e}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
         // -0.5 is stable in both senses; -1 is not in discrete time.
-        assert!(finish(refined(stable, 1e-15), 3, Domain::Discrete).is_ok());
+        assert!(finish(refined(stable, 1e-15), 3, Domain::Discrete, 1.0).is_ok());
         assert!(matches!(
-            finish(refined(Complex::new(-1.0, 0.0), 1e-15), 3, Domain::Discrete),
+            finish(
+                refined(Complex::new(-1.0, 0.0), 1e-15),
+                3,
+                Domain::Discrete,
+                1.0
+            ),
             Err(RiccatiError::NotStabilizing { .. })
         ));
     }
