@@ -329,9 +329,9 @@ fn substituted_lagrange_accelerations(model: &BallBot, x: &State, tau: &Torques)
 #[test]
 fn equations_of_motion_agree_with_lagrange_dalembert_and_not_with_substitution() {
     // Only for the physical kinematics: the thesis's body velocity map is not
-    // the derivative of a position, so Lagrange's equations of its kinetic
-    // energy are no reference for it (its Euler form uses the same Kane
-    // projection with the thesis's velocity maps).
+    // the derivative of a position, so Lagrange-d'Alembert is no reference
+    // for it; its Euler form is Lagrange's equations of the printed model,
+    // checked in crates/plant/tests/thesis_lagrange.rs.
     {
         let kin = Kinematics::Physical;
         let model = BallBot::new(params(), kin);

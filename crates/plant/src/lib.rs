@@ -25,6 +25,7 @@ pub mod response;
 pub mod rk4;
 pub mod sensors;
 pub mod spd_solve;
+pub mod thesis_lagrange;
 pub mod torque;
 
 pub use config::{ModelConfig, RobotConfig};

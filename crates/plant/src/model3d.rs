@@ -21,6 +21,15 @@
 //! the ball and body (where Lagrange is valid) plus the wheels' constraint
 //! forces, and shows that the Sec. 3.6 substitution differs from it.
 //!
+//! With [`Kinematics::Thesis`] the model is the thesis's, formed as the
+//! thesis forms it: Lagrange's equations of the kinetic energy built from
+//! the printed kinematics (Eq. 3.17-3.18) with the wheel rates substituted
+//! (Sec. 3.6). That is the Kane form above plus the velocity-product terms
+//! of the maps that are not derivatives of a position
+//! ([`crate::thesis_lagrange`]); `tests/thesis_lagrange.rs` of this crate
+//! checks it against an independent Lagrangian derivation at random states
+//! (erratum E24).
+//!
 //! The wheel geometry is Eq. 3.21-3.23 with the azimuths β_i = β + (0, +2π/3,
 //! −2π/3): contact points r_Wi = r_S [sin α cos β_i, sin α sin β_i, cos α],
 //! rim directions u_Wi = [−sin β_i, cos β_i, 0], and
@@ -194,6 +203,23 @@ impl BallBot {
             + t.wheel.transpose() * wheel_bias * p.i_w
             + self.gravity_gradient(&q);
         let mut rhs = t.wheel.transpose() * tau_nm - h;
+        if self.kinematics == Kinematics::Thesis {
+            // Lagrange's equations of the substituted kinetic energy, as
+            // Sec. 3.6 forms them: the velocity-product terms of the maps
+            // that are not derivatives of a position (see `thesis_lagrange`).
+            let extra = crate::thesis_lagrange::lagrange_minus_kane(
+                &t.frames,
+                p.l,
+                &qd,
+                &(t.body_linear * qd),
+                p.m_b,
+                &self.wheel_axes_body,
+                &self.ball_angular(),
+                p.r_w,
+                p.i_w,
+            );
+            rhs -= extra;
+        }
         if self.external.force_world_n != Vector3::zeros() {
             // Generalized force of a push: J_pointᵀ F with the point's
             // physical velocity map (whatever the kinematics).
