@@ -53,3 +53,163 @@ pub fn linearization_error(
     }
     Ok(None)
 }
+
+/// How far a linear model is off when one state component of the nonlinear
+/// model first reaches a magnitude (Sec. 2.8 and 3.7 report these).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrossingError {
+    /// Time at which the nonlinear component first reaches |target| \[s\].
+    pub t_s: f64,
+    /// The nonlinear component then (± the target), in its unit.
+    pub nonlinear: f64,
+    /// The linear model's component at the same time.
+    pub linear: f64,
+    /// |linear − nonlinear| / |nonlinear| · 100 \[%\].
+    pub error_percent: f64,
+}
+
+/// Integrates `nonlinear` and `linear` side by side from `x0` with the input
+/// `u` held (RK4 at `dt_s`) until |x_nl\[component\]| first reaches
+/// |`target`| (interpolated linearly within the step), and returns the
+/// linear model's error in that component then. `None` if it does not get
+/// there within `t_max_s`, or if `component` is not a state index.
+#[allow(clippy::too_many_arguments)]
+pub fn crossing_error<N, L, const NX: usize, const NU: usize>(
+    nonlinear: &N,
+    linear: &L,
+    x0: &nalgebra::SVector<f64, NX>,
+    u: &nalgebra::SVector<f64, NU>,
+    component: usize,
+    target: f64,
+    dt_s: f64,
+    t_max_s: f64,
+) -> Option<CrossingError>
+where
+    N: crate::rk4::Dynamics<NX, NU>,
+    L: crate::rk4::Dynamics<NX, NU>,
+{
+    if component >= NX || dt_s.is_nan() || dt_s <= 0.0 || !t_max_s.is_finite() {
+        return None;
+    }
+    let goal = target.abs();
+    let mut x = *x0;
+    let mut xl = *x0;
+    let steps = (t_max_s / dt_s).ceil() as usize;
+    for k in 0..steps {
+        let xn = rk4_step(nonlinear, &x, u, dt_s);
+        let xln = rk4_step(linear, &xl, u, dt_s);
+        let (a, b) = (x[component], xn[component]);
+        if b.abs() >= goal && a.abs() < goal {
+            let frac = (goal - a.abs()) / (b.abs() - a.abs());
+            let nl = a + frac * (b - a);
+            let lin = xl[component] + frac * (xln[component] - xl[component]);
+            return Some(CrossingError {
+                t_s: (k as f64 + frac) * dt_s,
+                nonlinear: nl,
+                linear: lin,
+                error_percent: ((lin - nl) / nl).abs() * 100.0,
+            });
+        }
+        x = xn;
+        xl = xln;
+    }
+    None
+}
+
+/// Which response of Sec. 2.8 / 3.7: the free response from a pitch angle,
+/// or the forced response from rest under a constant torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Excitation {
+    /// No torque, initial ψx \[rad\].
+    Free {
+        /// The initial pitch ψx \[rad\].
+        psi_x0_rad: f64,
+    },
+    /// From rest, a constant torque τx of the (virtual) x-axis wheel \[N m\];
+    /// for the 3D model it reaches the wheels through the decoupling matrix
+    /// of Eq. 4.8, τ = M [τx, 0, 0].
+    Forced {
+        /// The torque τx \[N m\].
+        tau_x_nm: f64,
+    },
+    /// From rest, constant wheel torques τ1..τ3 \[N m\] (3D model only; the
+    /// planar models take the first as τx).
+    ForcedWheels {
+        /// The torques of wheels 1..3 \[N m\].
+        tau_nm: [f64; 3],
+    },
+}
+
+/// The 3D model's response (Sec. 3.7) against its linearization at upright:
+/// the error of state `component` (order of [`crate::model3d::STATE_NAMES`])
+/// when the nonlinear one first reaches |`target`|; RK4 at `dt_s`, up to 60 s.
+pub fn response_error_3d(
+    model: &BallBot,
+    excitation: Excitation,
+    component: usize,
+    target: f64,
+    dt_s: f64,
+) -> Result<Option<CrossingError>, ModelError> {
+    let lin = LinearModel::upright(model)?;
+    let mut x0 = State::zeros();
+    let mut tau = Torques::zeros();
+    match excitation {
+        Excitation::Free { psi_x0_rad } => x0[2] = psi_x0_rad,
+        Excitation::Forced { tau_x_nm } => {
+            let p = model.params();
+            let m = crate::torque::decoupling_matrix(p.alpha_rad, p.beta_rad);
+            tau = m * Torques::new(tau_x_nm, 0.0, 0.0);
+        }
+        Excitation::ForcedWheels { tau_nm } => tau = Torques::from(tau_nm),
+    }
+    Ok(crossing_error(
+        model, &lin, &x0, &tau, component, target, dt_s, 60.0,
+    ))
+}
+
+/// The linearization of the vertical-plane model at upright as a model that
+/// can be integrated (Eq. 2.22-2.25).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarLinear {
+    a: nalgebra::Matrix4<f64>,
+    b: nalgebra::Vector4<f64>,
+}
+
+impl PlanarLinear {
+    /// The linearization of `plane`.
+    pub fn of(plane: &crate::planar::VerticalPlane) -> Self {
+        let (a, b) = plane.linearize();
+        Self { a, b }
+    }
+}
+
+impl crate::rk4::Dynamics<4, 1> for PlanarLinear {
+    fn derivative(
+        &self,
+        x: &nalgebra::Vector4<f64>,
+        u: &nalgebra::SVector<f64, 1>,
+    ) -> nalgebra::Vector4<f64> {
+        self.a * x + self.b * u[0]
+    }
+}
+
+/// The vertical-plane model's response (Sec. 2.8) against its
+/// linearization: state `[θx, ψx, θ̇x, ψ̇x]`, the error of `component` when the
+/// nonlinear one first reaches |`target`|; RK4 at `dt_s`, up to 60 s.
+pub fn response_error_planar(
+    plane: &crate::planar::VerticalPlane,
+    excitation: Excitation,
+    component: usize,
+    target: f64,
+    dt_s: f64,
+) -> Option<CrossingError> {
+    let lin = PlanarLinear::of(plane);
+    let mut x0 = nalgebra::Vector4::zeros();
+    let mut u = nalgebra::SVector::<f64, 1>::zeros();
+    match excitation {
+        Excitation::Free { psi_x0_rad } => x0[1] = psi_x0_rad,
+        Excitation::Forced { tau_x_nm } => u[0] = tau_x_nm,
+        Excitation::ForcedWheels { tau_nm } => u[0] = tau_nm[0],
+    }
+    crossing_error(plane, &lin, &x0, &u, component, target, dt_s, 60.0)
+}
