@@ -14,6 +14,7 @@
 //! torques handed in by the caller.
 
 pub mod config;
+pub mod effects;
 pub mod error;
 pub mod kinematics;
 pub mod linearize;
