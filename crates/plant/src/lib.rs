@@ -5,7 +5,9 @@
 //! nonlinear 3D model of chapter 3 in two kinematics (the physically consistent
 //! default and the thesis's printed one), a fixed-step RK4 integrator, and the
 //! exact linearization at the upright equilibrium with its SISO transfer
-//! functions.
+//! functions, and the effects the thesis leaves out (wheel slip, rolling
+//! losses, the drives' dynamics, sensor errors, the ball's deformation;
+//! [`effects`], each off by default).
 //!
 //! Belongs here: anything that describes how the robot moves when torques are
 //! applied to its wheels, and the sensors and actuators as physical devices.

@@ -283,3 +283,36 @@ fn deformation_shrinks_the_rolling_radius() {
     };
     assert!(EffectPlant::new(params(), &soft, &pose_at([0.0; 10]), DT_S).is_err());
 }
+
+#[test]
+fn the_drive_delays_and_lags_the_torque_reaching_the_wheels() {
+    let effects = PlantEffects {
+        motor: bbr_plant::effects::DriveSettings {
+            enabled: true,
+            bandwidth_hz: 100.0,
+            delay_ms: 4.0,
+            ..bbr_plant::effects::DriveSettings::default()
+        },
+        ..PlantEffects::off()
+    };
+    let x0 = pose_at([0.0; 10]);
+    let mut plant = EffectPlant::new(params(), &effects, &x0, DT_S).expect("valid");
+    let mut still = EffectPlant::new(params(), &PlantEffects::off(), &x0, DT_S).expect("valid");
+    let tau = Torques::new(1.0, -0.5, 0.25);
+    for k in 0..4 {
+        plant.step(&tau, &no_push());
+        still.step(&Torques::zeros(), &no_push());
+        // Nothing reaches the wheels during the delay.
+        assert_eq!(plant.applied_torque_nm(), Torques::zeros(), "step {k}");
+        assert_eq!(plant.state(), still.state());
+    }
+    plant.step(&tau, &no_push());
+    let first = plant.applied_torque_nm();
+    // The first step after the delay: the mean of the lag's rise over 1 ms
+    // with a 1.59 ms time constant, 1 − (1 − e^{−x})/x at x = 0.628: 25.75%.
+    assert!((first[0] - 0.2575).abs() < 0.0005, "{first}");
+    for _ in 0..30 {
+        plant.step(&tau, &no_push());
+    }
+    assert!((plant.applied_torque_nm() - tau).norm() < 1e-6);
+}

@@ -279,9 +279,55 @@ fn the_issue_state_has_the_lagrange_yaw_acceleration() {
     assert!((ours - reference).norm() < 1e-9 * reference.norm());
     assert!(ours[4] < 0.0);
     assert!(ours[4].abs() > 10.0 * 0.30, "{}", ours[4]);
+    // The Kane projection with the thesis's maps (bbr's `thesis` mode before
+    // issue 15) is the same minus M⁻¹ (Lagrange − Kane): +0.30 rad/s².
+    let kane = kane_with_thesis_maps(&model, &x);
+    println!("Kane with the thesis's maps: psi_z'' = {:.4}", kane[4]);
+    assert!((kane[4] - 0.30).abs() < 0.01, "{}", kane[4]);
+    assert!(ours[4].abs() / kane[4].abs() > 15.0 && ours[4].abs() / kane[4].abs() < 30.0);
     // The physical model (Kane, = Lagrange-d'Alembert) at the same state.
     let phys = BallBot::new(p, Kinematics::Physical).accelerations(&x, &Torques::zeros());
     println!("physical q'' = {phys:?}");
+    // The pair (ẋ_S, ψ̇z) differs in ψ̈x.
+    let mut y = State::zeros();
+    y[5] = 0.3;
+    y[9] = 0.5;
+    let lagrange = model.accelerations(&y, &Torques::zeros());
+    let kane = kane_with_thesis_maps(&model, &y);
+    println!(
+        "x_S' = 0.3, psi_z' = 0.5: psi_x'' = {:.4} (Lagrange), {:.4} (Kane)",
+        lagrange[2], kane[2]
+    );
+    assert!((lagrange[2] - kane[2]).abs() > 0.05);
+    let reference = Printed { p }.accelerations(&y, &Torques::zeros());
+    assert!((lagrange - reference).norm() < 1e-9 * reference.norm());
+}
+
+/// q̈ of the Kane projection with the thesis's velocity maps at `x` (no
+/// torque): Lagrange's q̈ plus M⁻¹ times the terms Lagrange adds.
+fn kane_with_thesis_maps(model: &BallBot, x: &State) -> Coords {
+    let p = *model.params();
+    let q: Coords = x.fixed_rows::<5>(0).into_owned();
+    let qd: Coords = x.fixed_rows::<5>(5).into_owned();
+    let f = bbr_plant::kinematics::Frames::new(q[2], q[3], q[4]);
+    let lin = bbr_plant::kinematics::body_jacobians(Kinematics::Thesis, &f, p.l).linear;
+    let mut ball = SMatrix::<f64, 3, 5>::zeros();
+    ball[(1, 0)] = 1.0 / p.r_s;
+    ball[(0, 1)] = -1.0 / p.r_s;
+    let axes = bbr_plant::torque::wheel_axes_body(p.r_s, p.alpha_rad, p.beta_rad);
+    let extra = bbr_plant::thesis_lagrange::lagrange_minus_kane(
+        &f,
+        p.l,
+        &qd,
+        &(lin * qd),
+        p.m_b,
+        &axes,
+        &ball,
+        p.r_w,
+        p.i_w,
+    );
+    let m = model.mass_matrix(&q);
+    model.accelerations(x, &Torques::zeros()) + m.lu().solve(&extra).expect("regular")
 }
 
 /// At upright and in pure pitch (the y plane), the thesis's maps are

@@ -43,6 +43,32 @@
 //! equations as [`crate::pose_model::PoseBallBot`]; the daemon keeps using
 //! `PoseBallBot` then, so today's results stay bit-identical.
 //!
+//! # How the simulator uses it
+//!
+//! For `bbr sim` / `bbr run --virtual` (not wired yet; `crates/daemon` is
+//! being restructured), per robot:
+//!
+//! ```text
+//! let effects = PlantEffects::from_toml(plant_section)?;       // or ::named("realistic")
+//! if effects.is_off() { /* keep PoseBallBot + rk4_step: bit-identical */ }
+//! let mut plant = EffectPlant::new(params, &effects, &PoseBallBot::from_euler(&euler, &x0), PLANT_DT_S)?;
+//! let errors = SensorErrors::new(&effects.sensors)?;
+//! // each 1 kHz substep, with the motors' torque for the tick:
+//! plant.step(&applied_nm, &push);
+//! // the IMU's truth, through the board's imperfections:
+//! let xdot = plant.pose_derivative(&plant.applied_torque_nm(), &push);
+//! let truth = errors.apply(&truth_model.from_pose(&plant.pose(), &xdot));
+//! // the encoders read the wheels' own angles (not the ball's rolling):
+//! let angles = errors.encoder_angles_rad(&plant.wheel_angles_rad());
+//! ```
+//!
+//! `WheelOdometry` is then not needed: the plant integrates the wheel
+//! angles itself. With `[plant.motor]` on, the sensor profile's motor lag and
+//! delay should be zero (see [`motor_lag`]); with `[plant.sensors]` on and an
+//! encoder count set, the profile's encoder quantization should be off.
+//! The plant is the physical model only (the thesis's kinematics exists in
+//! the Euler form, without effects).
+//!
 //! # The `realistic` profile
 //!
 //! [`PlantEffects::realistic`] holds values of a typical hobby ballbot (a
