@@ -89,12 +89,12 @@ fn with_a_small_mu_the_same_run_slips_and_differs() {
 }
 
 /// The energy runs' step \[s\]: small, so that RK4's own energy error (about
-/// h⁴) stays far below the bound.
+/// h⁴; 1e-15 of E0 per step here) stays far below the bound.
 const ENERGY_DT_S: f64 = 1e-4;
 
-fn energy_only_decreases(effects: &PlantEffects, label: &str) {
+fn energy_only_decreases(effects: &PlantEffects, label: &str, dt_s: f64, bound: f64) {
     let x0 = pose_at([0.0, 0.0, 0.15, -0.1, 0.0, 0.3, -0.2, 0.5, 0.8, 2.0]);
-    let mut plant = EffectPlant::new(params(), effects, &x0, ENERGY_DT_S).expect("valid");
+    let mut plant = EffectPlant::new(params(), effects, &x0, dt_s).expect("valid");
     // The wheels spin against the ball: they slip from the start.
     let spin = plant.wheel_rates_rad_s() + Vector3::new(40.0, -25.0, 10.0);
     plant.set_wheel_rates(&spin);
@@ -103,7 +103,7 @@ fn energy_only_decreases(effects: &PlantEffects, label: &str) {
     let mut last = e0;
     let mut worst_rise: f64 = 0.0;
     let mut ever_stuck = false;
-    for _ in 0..(3.0 / ENERGY_DT_S) as usize {
+    for _ in 0..(3.0 / dt_s).round() as usize {
         plant.step(&Torques::zeros(), &no_push());
         let e = plant.energy();
         worst_rise = worst_rise.max((e - last) / e0);
@@ -113,10 +113,9 @@ fn energy_only_decreases(effects: &PlantEffects, label: &str) {
     println!(
         "{label}: energy {e0:.4} J -> {last:.4} J over 3 s, largest one-step rise {worst_rise:e} of E0"
     );
-    // Integration error only (RK4 at 0.1 ms conserves the ideal plant's
-    // energy to about 1e-15 per step): no step gains energy.
+    // Integration error only: no step gains energy.
     assert!(
-        worst_rise < 1e-12,
+        worst_rise < bound,
         "{label}: energy rose by {worst_rise:e} of E0"
     );
     assert!(last < e0 * 0.99, "{label}: {last} of {e0}");
@@ -136,6 +135,19 @@ fn with_friction_on_and_no_torque_energy_only_decreases() {
             ..PlantEffects::off()
         },
         "slip",
+        ENERGY_DT_S,
+        1e-12,
+    );
+    // At the simulator's 1 ms the ideal plant's own RK4 error in this fall
+    // reaches 1.2e-11 of E0 in a step; the slipping plant's stays there.
+    energy_only_decreases(
+        &PlantEffects {
+            contact,
+            ..PlantEffects::off()
+        },
+        "slip at 1 ms",
+        1e-3,
+        1e-10,
     );
     energy_only_decreases(
         &PlantEffects {
@@ -145,6 +157,8 @@ fn with_friction_on_and_no_torque_energy_only_decreases() {
             ..PlantEffects::off()
         },
         "slip, losses, deformation",
+        ENERGY_DT_S,
+        1e-12,
     );
     // The realistic profile without its drive: the cogging torque is a
     // torque of the wheel angle (stored energy not counted in `energy`), so
@@ -155,6 +169,8 @@ fn with_friction_on_and_no_torque_energy_only_decreases() {
             ..PlantEffects::realistic()
         },
         "realistic without the drive",
+        ENERGY_DT_S,
+        1e-12,
     );
 }
 
