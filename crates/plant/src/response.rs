@@ -151,17 +151,7 @@ pub fn response_error_3d(
     dt_s: f64,
 ) -> Result<Option<CrossingError>, ModelError> {
     let lin = LinearModel::upright(model)?;
-    let mut x0 = State::zeros();
-    let mut tau = Torques::zeros();
-    match excitation {
-        Excitation::Free { psi_x0_rad } => x0[2] = psi_x0_rad,
-        Excitation::Forced { tau_x_nm } => {
-            let p = model.params();
-            let m = crate::torque::decoupling_matrix(p.alpha_rad, p.beta_rad);
-            tau = m * Torques::new(tau_x_nm, 0.0, 0.0);
-        }
-        Excitation::ForcedWheels { tau_nm } => tau = Torques::from(tau_nm),
-    }
+    let (x0, tau) = initial_3d(model, excitation);
     Ok(crossing_error(
         model, &lin, &x0, &tau, component, target, dt_s, 60.0,
     ))
@@ -204,6 +194,111 @@ pub fn response_error_planar(
     dt_s: f64,
 ) -> Option<CrossingError> {
     let lin = PlanarLinear::of(plane);
+    let (x0, u) = initial_planar(excitation);
+    crossing_error(plane, &lin, &x0, &u, component, target, dt_s, 60.0)
+}
+
+/// One sample of a response: the nonlinear and the linear state at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResponseSample<const NX: usize> {
+    /// Time \[s\].
+    pub t_s: f64,
+    /// The nonlinear model's state.
+    pub nonlinear: nalgebra::SVector<f64, NX>,
+    /// The linear model's state.
+    pub linear: nalgebra::SVector<f64, NX>,
+}
+
+/// The responses of `nonlinear` and `linear` from `x0` with `u` held (RK4 at
+/// `dt_s`) over `t_end_s`, one sample every `every` steps, starting with
+/// t = 0 (for plotting Fig. 2.9-2.10 and 3.5-3.6). Empty if `dt_s` is not
+/// positive or `t_end_s` not finite.
+#[allow(clippy::too_many_arguments)]
+pub fn response_series<N, L, const NX: usize, const NU: usize>(
+    nonlinear: &N,
+    linear: &L,
+    x0: &nalgebra::SVector<f64, NX>,
+    u: &nalgebra::SVector<f64, NU>,
+    dt_s: f64,
+    t_end_s: f64,
+    every: usize,
+) -> Vec<ResponseSample<NX>>
+where
+    N: crate::rk4::Dynamics<NX, NU>,
+    L: crate::rk4::Dynamics<NX, NU>,
+{
+    if dt_s.is_nan() || dt_s <= 0.0 || !t_end_s.is_finite() || t_end_s < 0.0 {
+        return Vec::new();
+    }
+    let every = every.max(1);
+    let steps = (t_end_s / dt_s).round() as usize;
+    let mut out = Vec::with_capacity(steps / every + 1);
+    let (mut x, mut xl) = (*x0, *x0);
+    out.push(ResponseSample {
+        t_s: 0.0,
+        nonlinear: x,
+        linear: xl,
+    });
+    for k in 1..=steps {
+        x = rk4_step(nonlinear, &x, u, dt_s);
+        xl = rk4_step(linear, &xl, u, dt_s);
+        if k % every == 0 {
+            out.push(ResponseSample {
+                t_s: k as f64 * dt_s,
+                nonlinear: x,
+                linear: xl,
+            });
+        }
+    }
+    out
+}
+
+/// The 3D model's free or forced response (Sec. 3.7, Fig. 3.5-3.6) beside
+/// its linearization, sampled every `every` steps of `dt_s` up to `t_end_s`.
+pub fn response_series_3d(
+    model: &BallBot,
+    excitation: Excitation,
+    dt_s: f64,
+    t_end_s: f64,
+    every: usize,
+) -> Result<Vec<ResponseSample<10>>, ModelError> {
+    let lin = LinearModel::upright(model)?;
+    let (x0, tau) = initial_3d(model, excitation);
+    Ok(response_series(
+        model, &lin, &x0, &tau, dt_s, t_end_s, every,
+    ))
+}
+
+/// The vertical-plane model's free or forced response (Sec. 2.8, Fig.
+/// 2.9-2.10) beside its linearization, state `[θx, ψx, θ̇x, ψ̇x]`.
+pub fn response_series_planar(
+    plane: &crate::planar::VerticalPlane,
+    excitation: Excitation,
+    dt_s: f64,
+    t_end_s: f64,
+    every: usize,
+) -> Vec<ResponseSample<4>> {
+    let lin = PlanarLinear::of(plane);
+    let (x0, u) = initial_planar(excitation);
+    response_series(plane, &lin, &x0, &u, dt_s, t_end_s, every)
+}
+
+fn initial_3d(model: &BallBot, excitation: Excitation) -> (State, Torques) {
+    let mut x0 = State::zeros();
+    let mut tau = Torques::zeros();
+    match excitation {
+        Excitation::Free { psi_x0_rad } => x0[2] = psi_x0_rad,
+        Excitation::Forced { tau_x_nm } => {
+            let p = model.params();
+            let m = crate::torque::decoupling_matrix(p.alpha_rad, p.beta_rad);
+            tau = m * Torques::new(tau_x_nm, 0.0, 0.0);
+        }
+        Excitation::ForcedWheels { tau_nm } => tau = Torques::from(tau_nm),
+    }
+    (x0, tau)
+}
+
+fn initial_planar(excitation: Excitation) -> (nalgebra::Vector4<f64>, nalgebra::SVector<f64, 1>) {
     let mut x0 = nalgebra::Vector4::zeros();
     let mut u = nalgebra::SVector::<f64, 1>::zeros();
     match excitation {
@@ -211,5 +306,5 @@ pub fn response_error_planar(
         Excitation::Forced { tau_x_nm } => u[0] = tau_x_nm,
         Excitation::ForcedWheels { tau_nm } => u[0] = tau_nm[0],
     }
-    crossing_error(plane, &lin, &x0, &u, component, target, dt_s, 60.0)
+    (x0, u)
 }

@@ -359,3 +359,23 @@ fn eq_3_18_readings_in_the_pitch_plane() {
         PINNED_CONSTANT_TWISTS,
     );
 }
+
+/// The series behind Fig. 2.9 and 3.5: sampled as asked, starting at the
+/// initial state, the nonlinear and linear models together until they part.
+#[test]
+fn response_series_of_fig_2_9_and_3_5() {
+    let plane = VerticalPlane { p: eq_2_26_fit() };
+    let s = bbr_plant::response::response_series_planar(&plane, free(), DT_S, 10.0, 10);
+    assert_eq!(s.len(), 1001);
+    assert_eq!(s[0].nonlinear[1], 0.1f64.to_radians());
+    assert!((s[1000].t_s - 10.0).abs() < 1e-12);
+    // Fig. 2.9: together for the first second, the robot down by 10 s.
+    assert!((s[50].nonlinear[1] - s[50].linear[1]).abs() < 1e-3 * s[50].linear[1].abs());
+    let fallen = s.iter().map(|x| x.nonlinear[1].abs()).fold(0.0, f64::max);
+    assert!(fallen > 1.5, "{fallen}");
+    let model = BallBot::new(robot().model, Kinematics::Thesis);
+    let s3 = bbr_plant::response::response_series_3d(&model, forced(), DT_S, 2.0, 100)
+        .expect("linearizable");
+    assert_eq!(s3.len(), 21);
+    assert!(s3[20].nonlinear[2].abs() > 20f64.to_radians());
+}
