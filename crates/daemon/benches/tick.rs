@@ -53,16 +53,21 @@ fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, Link
         estimator,
         ..LoopChoices::default()
     };
-    let mut recorder = build_supervisor(
-        &model,
-        &config.lqr,
-        &choices,
-        &profile,
-        config.safety.limits(),
-        config.reference.limits().ok()?,
-    )
-    .ok()?;
-    recorder.command(DaemonCommand::Arm);
+    let limits = config.reference.limits().ok()?;
+    let armed = || {
+        let mut s = build_supervisor(
+            &model,
+            &config.lqr,
+            &choices,
+            &profile,
+            config.safety.limits(),
+            limits,
+        )
+        .ok()?;
+        s.command(DaemonCommand::Arm);
+        Some(s)
+    };
+    let mut recorder = armed()?;
     let robot = SimRobot::new(
         params.model,
         model.kinematics(),
@@ -85,17 +90,7 @@ fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, Link
         link.actuate(&r.command_nm);
         frames.push((frame, status));
     }
-    let mut sup = build_supervisor(
-        &model,
-        &config.lqr,
-        &choices,
-        &profile,
-        config.safety.limits(),
-        config.reference.limits().ok()?,
-    )
-    .ok()?;
-    sup.command(DaemonCommand::Arm);
-    Some((sup, frames))
+    Some((armed()?, frames))
 }
 
 fn tick(c: &mut Criterion) {

@@ -24,20 +24,32 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-/// The shipped config with `[safety] max_tilt_deg` set to `tilt_deg`.
-fn config_with_tilt_limit(dir: &Path, tilt_deg: f64) -> PathBuf {
+/// The shipped config with the line `from` replaced by `to`.
+fn config_with(dir: &Path, from: &str, to: &str) -> PathBuf {
     let shipped = include_str!("../../../config/robot.toml");
-    let changed = shipped.replace(
-        "max_tilt_deg = 20.0",
-        &format!("max_tilt_deg = {tilt_deg:?}"),
-    );
-    assert_ne!(
-        shipped, changed,
-        "the shipped config sets max_tilt_deg = 20.0"
-    );
+    let changed = shipped.replacen(&format!("\n{from}\n"), &format!("\n{to}\n"), 1);
+    assert_ne!(shipped, changed, "the shipped config has the line {from:?}");
     let path = dir.join("robot.toml");
     std::fs::write(&path, changed).unwrap();
     path
+}
+
+/// The shipped config with `[safety] max_tilt_deg` set to `tilt_deg`.
+fn config_with_tilt_limit(dir: &Path, tilt_deg: f64) -> PathBuf {
+    config_with(
+        dir,
+        "max_tilt_deg = 20.0       # fault beyond this estimated tilt",
+        &format!("max_tilt_deg = {tilt_deg:?}"),
+    )
+}
+
+/// The shipped config with `[motors] max_torque_nm` set.
+fn config_with_motor_limit(dir: &Path, max_torque_nm: f64) -> PathBuf {
+    config_with(
+        dir,
+        "max_torque_nm = 3.75",
+        &format!("max_torque_nm = {max_torque_nm:?}"),
+    )
 }
 
 fn run_json(args: &[&str]) -> serde_json::Value {
@@ -338,22 +350,6 @@ fn sim_and_run_virtual_logs_share_one_schema_and_carry_the_header() {
         );
         assert!(h.config_toml.contains("[robot]"));
     }
-}
-
-/// The shipped config with `[motors] max_torque_nm` set.
-fn config_with_motor_limit(dir: &Path, max_torque_nm: f64) -> PathBuf {
-    let shipped = include_str!("../../../config/robot.toml");
-    let changed = shipped.replace(
-        "\nmax_torque_nm = 3.75\n",
-        &format!("\nmax_torque_nm = {max_torque_nm:?}\n"),
-    );
-    assert_ne!(
-        shipped, changed,
-        "the shipped config sets [motors] max_torque_nm = 3.75"
-    );
-    let path = dir.join("robot.toml");
-    std::fs::write(&path, changed).unwrap();
-    path
 }
 
 #[test]

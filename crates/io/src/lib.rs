@@ -31,6 +31,7 @@ pub mod config;
 pub mod decoder;
 pub mod error;
 pub mod link;
+pub mod motors;
 pub mod odrive;
 pub mod odrive_peer;
 pub mod protocol;

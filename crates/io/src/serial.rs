@@ -5,7 +5,7 @@
 //! is reported to the loop at once and reopened with exponential back-off;
 //! every loss, failed attempt and reopening is logged (`tracing`).
 
-use crate::config::{ImuConfig, MotorBoardConfig, MotorsConfig, SerialPortConfig};
+use crate::config::{ImuConfig, MotorBoardConfig, SerialPortConfig};
 use crate::decoder::Decoder;
 use crate::error::IoError;
 use crate::link::{LinkCounters, LinkHealth, LinkShared, SequenceTracker};
@@ -469,15 +469,6 @@ pub struct MotorLink {
 }
 
 impl MotorLink {
-    /// Validates `cfg`, opens the port(s) (an error names the path) and
-    /// starts the backend's thread.
-    pub fn start(cfg: &MotorsConfig) -> Result<Self, IoError> {
-        match cfg {
-            MotorsConfig::Board(b) => Self::start_board(b),
-            MotorsConfig::Odrive(o) => crate::odrive::start(o),
-        }
-    }
-
     /// The motor board backend (`docs/protocol.md`).
     pub fn start_board(cfg: &MotorBoardConfig) -> Result<Self, IoError> {
         cfg.validate("motors.board")?;

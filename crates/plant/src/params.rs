@@ -3,7 +3,6 @@
 
 use crate::config::RobotConfig;
 use crate::error::ConfigError;
-use crate::planar::{PlanarParams, YawPlaneParams};
 
 /// The parameters of the 3D model (chapter 3), in SI units. This is all the
 /// nonlinear model and its linearization need; sweeps change these fields.
@@ -160,34 +159,6 @@ impl RobotParams {
             i_b_prime_2d,
             i_b_xy_2d,
         })
-    }
-
-    /// The parameters of the yz/xz-plane 2D model (Sec. 2.4) for this robot:
-    /// the 2D body without the drive, the virtual wheel of Eq. 2.67-2.69.
-    pub fn planar(&self) -> PlanarParams {
-        PlanarParams {
-            m_s: self.model.m_s,
-            r_s: self.model.r_s,
-            i_s: self.model.i_s,
-            m_w: self.m_w,
-            r_w: self.model.r_w,
-            i_w: self.i_w_virtual,
-            m_b: self.m_b_2d,
-            l: self.model.l,
-            i_b_prime: self.i_b_prime_2d,
-            g: self.model.g,
-        }
-    }
-
-    /// The parameters of the xy-plane 2D model (Sec. 2.5).
-    pub fn yaw_plane(&self) -> YawPlaneParams {
-        YawPlaneParams {
-            i_b_xy: self.i_b_xy_2d,
-            m_w: self.m_w,
-            r_s: self.model.r_s,
-            r_w: self.model.r_w,
-            i_w_xy: self.i_w_xy,
-        }
     }
 
     /// Every parameter in use with unit and source, in a stable order. The

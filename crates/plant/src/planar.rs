@@ -1,7 +1,7 @@
 //! The planar models of chapter 2: the yz (and, identically, xz) plane of
 //! Sec. 2.4 and the xy plane of Sec. 2.5, nonlinear and linearized.
 
-use crate::params::ModelParams;
+use crate::params::{ModelParams, RobotParams};
 use crate::rk4::Dynamics;
 use nalgebra::{Matrix2, Matrix4, SVector, Vector2, Vector4};
 
@@ -184,6 +184,38 @@ fn solve2(m: &Matrix2<f64>, b: &Vector2<f64>) -> Vector2<f64> {
         (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det,
         (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det,
     )
+}
+
+/// The planar models of a robot (here, not in `params`, so that the
+/// parameters do not depend on the models made from them).
+impl RobotParams {
+    /// The parameters of the yz/xz-plane 2D model (Sec. 2.4) for this robot:
+    /// the 2D body without the drive, the virtual wheel of Eq. 2.67-2.69.
+    pub fn planar(&self) -> PlanarParams {
+        PlanarParams {
+            m_s: self.model.m_s,
+            r_s: self.model.r_s,
+            i_s: self.model.i_s,
+            m_w: self.m_w,
+            r_w: self.model.r_w,
+            i_w: self.i_w_virtual,
+            m_b: self.m_b_2d,
+            l: self.model.l,
+            i_b_prime: self.i_b_prime_2d,
+            g: self.model.g,
+        }
+    }
+
+    /// The parameters of the xy-plane 2D model (Sec. 2.5).
+    pub fn yaw_plane(&self) -> YawPlaneParams {
+        YawPlaneParams {
+            i_b_xy: self.i_b_xy_2d,
+            m_w: self.m_w,
+            r_s: self.model.r_s,
+            r_w: self.model.r_w,
+            i_w_xy: self.i_w_xy,
+        }
+    }
 }
 
 #[cfg(test)]
