@@ -5,60 +5,16 @@
 //! plain Riccati iteration, the ZOH by nalgebra's matrix exponential); and a
 //! previewed move makes it lean before the reference moves.
 
+mod mpc_common;
+
 use bbr_core::mpc::{
-    MpcModel, MpcPlanner, MpcSettings, MpcSettingsError, PLANAR_STATES, Plan, ReferencePreview,
+    MAX_HORIZON, MpcModel, MpcPlanner, MpcSettings, MpcSettingsError, MpcSolverKind, PLANAR_STATES,
+    Plan, ReferencePreview,
 };
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix};
+use mpc_common::{decoupling, model};
+use nalgebra::{DMatrix, DVector, SMatrix};
 
-/// The decoupling matrix (wheel torques = M (τx, τy, τz)) of wheels at
-/// β = 0°, ±120° with the contact angle α = 45° (`bbr_plant::torque`).
-fn decoupling() -> Matrix3<f64> {
-    let (sa, ca) = 45f64.to_radians().sin_cos();
-    let b = [0.0, 120f64.to_radians(), -120f64.to_radians()];
-    Matrix3::from_fn(|i, j| match j {
-        0 => 2.0 * b[i].cos() / (3.0 * ca),
-        1 => 2.0 * b[i].sin() / (3.0 * ca),
-        _ => -1.0 / (3.0 * sa),
-    })
-}
-
-/// The physical model's linearization at the thesis's parameters, as
-/// `bbr model linearize` prints it (four decimals).
-fn model() -> MpcModel {
-    let mut a = SMatrix::<f64, 10, 10>::zeros();
-    for i in 0..5 {
-        a[(i, i + 5)] = 1.0;
-    }
-    a[(5, 3)] = -6.3082;
-    a[(6, 2)] = -6.3082;
-    a[(7, 2)] = 25.6194;
-    a[(8, 3)] = 25.6194;
-    let mut b = SMatrix::<f64, 10, 3>::zeros();
-    let rows = [
-        [0.0, -1.4635, 1.4635],
-        [1.6899, -0.8449, -0.8449],
-        [-3.2941, 1.6471, 1.6471],
-        [0.0, 2.8528, -2.8528],
-        [-18.7437, -18.7437, -18.7437],
-    ];
-    for (r, row) in rows.iter().enumerate() {
-        for (c, v) in row.iter().enumerate() {
-            b[(5 + r, c)] = *v;
-        }
-    }
-    let m = decoupling();
-    let mut b_virtual = b * m;
-    // Rounded to four decimals, B·M keeps a 1e-4 trace of τz in the planes
-    // (the exact model has none): dropped.
-    for i in 0..9 {
-        b_virtual[(i, 2)] = 0.0;
-    }
-    MpcModel {
-        a,
-        b_virtual,
-        wheel_from_virtual: m,
-    }
-}
+const SOLVERS: [MpcSolverKind; 2] = [MpcSolverKind::Riccati, MpcSolverKind::Clarabel];
 
 fn tilt(x: &[f64; 8]) -> f64 {
     x[2].hypot(x[3])
@@ -70,7 +26,13 @@ fn speed(x: &[f64; 8]) -> f64 {
 
 #[test]
 fn the_plan_honours_its_limits_on_a_big_step() {
-    let settings = MpcSettings::default();
+    for solver in SOLVERS {
+        the_plan_honours_its_limits_on_a_big_step_with(solver);
+    }
+}
+
+fn the_plan_honours_its_limits_on_a_big_step_with(solver: MpcSolverKind) {
+    let settings = MpcSettings::builder().solver(solver).build().unwrap();
     let mut planner = MpcPlanner::new(&model(), &settings).unwrap();
     let n = settings.horizon_steps;
     // A 3.16 m step of the set point: every limit would be broken without them.
@@ -100,7 +62,7 @@ fn the_plan_honours_its_limits_on_a_big_step() {
         settings.planned_torque_limit_nm(),
     );
     println!(
-        "big step: peak planned tilt {:.3} deg (limit {:.1}), speed {:.4} m/s (limit {vl}), \
+        "{solver:?}, big step: peak planned tilt {:.3} deg (limit {:.1}), speed {:.4} m/s (limit {vl}), \
          wheel torque {:.4} N m (limit {wl})",
         peak_tilt.to_degrees(),
         tl.to_degrees(),
@@ -156,7 +118,17 @@ fn riccati_iteration(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: f6
 
 #[test]
 fn with_no_active_limit_the_inputs_are_the_unconstrained_optimum() {
-    let settings = MpcSettings::builder().tolerance(1e-11).build().unwrap();
+    for solver in SOLVERS {
+        with_no_active_limit_the_inputs_are_the_unconstrained_optimum_with(solver);
+    }
+}
+
+fn with_no_active_limit_the_inputs_are_the_unconstrained_optimum_with(solver: MpcSolverKind) {
+    let settings = MpcSettings::builder()
+        .solver(solver)
+        .tolerance(1e-11)
+        .build()
+        .unwrap();
     let model = model();
     let mut planner = MpcPlanner::new(&model, &settings).unwrap();
     let n = settings.horizon_steps;
@@ -249,7 +221,7 @@ fn with_no_active_limit_the_inputs_are_the_unconstrained_optimum() {
     }
     let m = decoupling();
     println!(
-        "no inequality active: u0 = ({:.6}, {:.6}) N m, KKT equations ({:.6}, {:.6}); \
+        "{solver:?}, no inequality active: u0 = ({:.6}, {:.6}) N m, KKT equations ({:.6}, {:.6}); \
          |Δu0| {du0:.2e}, max |Δu| {du_all:.2e}; peak tilt {:.3} deg, wheel torque {:.3} N m",
         plan.inputs_nm[0][0],
         plan.inputs_nm[0][1],
@@ -289,7 +261,13 @@ fn lean_before(plan: &Plan, t_s: f64) -> (f64, f64) {
 
 #[test]
 fn a_previewed_move_makes_it_lean_before_the_reference_moves() {
-    let settings = MpcSettings::default();
+    for solver in SOLVERS {
+        a_previewed_move_makes_it_lean_before_the_reference_moves_with(solver);
+    }
+}
+
+fn a_previewed_move_makes_it_lean_before_the_reference_moves_with(solver: MpcSolverKind) {
+    let settings = MpcSettings::builder().solver(solver).build().unwrap();
     let mut planner = MpcPlanner::new(&model(), &settings).unwrap();
     let n = settings.horizon_steps;
     let t_move = 0.4;
@@ -303,7 +281,7 @@ fn a_previewed_move_makes_it_lean_before_the_reference_moves() {
         .unwrap();
     let (lean_still, _) = lean_before(&still, t_move);
     println!(
-        "preview: before the reference moves at {t_move} s the plan leans {:.2} deg towards +x \
+        "{solver:?}, preview: before the reference moves at {t_move} s the plan leans {:.2} deg towards +x \
          (ψy > 0 accelerates +x) and the ball first backs off {:.1} mm (the non-minimum-phase \
          zero); without the preview it leans {:.1e} deg",
         lean.to_degrees(),
@@ -318,7 +296,7 @@ fn a_previewed_move_makes_it_lean_before_the_reference_moves() {
 #[test]
 fn settings_errors_name_the_field() {
     let e = MpcSettings::builder()
-        .horizon_steps(65)
+        .horizon_steps(MAX_HORIZON + 1)
         .build()
         .unwrap_err();
     assert_eq!(e.field, "horizon_steps");
@@ -341,4 +319,57 @@ fn settings_errors_name_the_field() {
         ..model()
     };
     assert!(MpcPlanner::new(&bad, &MpcSettings::default()).is_err());
+}
+
+#[test]
+fn the_solver_is_chosen_by_its_lowercase_name() {
+    let kind = |s: &str| serde_json::from_str::<MpcSolverKind>(s);
+    assert_eq!(kind("\"riccati\"").unwrap(), MpcSolverKind::Riccati);
+    assert_eq!(kind("\"clarabel\"").unwrap(), MpcSolverKind::Clarabel);
+    assert!(kind("\"Clarabel\"").is_err());
+    assert_eq!(MpcSettings::default().solver, MpcSolverKind::Riccati);
+    let planner = MpcPlanner::new(
+        &model(),
+        &MpcSettings::builder()
+            .solver(MpcSolverKind::Clarabel)
+            .build()
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(planner.solver(), MpcSolverKind::Clarabel);
+}
+
+#[test]
+fn a_solve_stopped_by_the_iteration_cap_is_an_error_and_counted() {
+    for solver in SOLVERS {
+        let settings = MpcSettings::builder()
+            .solver(solver)
+            .max_iterations(2)
+            .build()
+            .unwrap();
+        let mut planner = MpcPlanner::new(&model(), &settings).unwrap();
+        let n = settings.horizon_steps;
+        let x0 = SMatrix::<f64, 10, 1>::zeros();
+        let e = planner
+            .solve(0.0, &x0, &ReferencePreview::hold(n, [3.0, 1.0]))
+            .unwrap_err();
+        assert!(e.is_capped(), "{solver:?}: {e}");
+        assert!(
+            matches!(e, bbr_core::mpc::MpcError::Capped { iterations: 2 }),
+            "{solver:?}: {e:?}"
+        );
+        let c = planner.counts();
+        assert_eq!((c.solved, c.capped, c.failed), (0, 1, 0), "{solver:?}");
+        // With the default cap the same plan is made.
+        let mut planner = MpcPlanner::new(
+            &model(),
+            &MpcSettings::builder().solver(solver).build().unwrap(),
+        )
+        .unwrap();
+        assert!(
+            planner
+                .solve(0.0, &x0, &ReferencePreview::hold(n, [3.0, 1.0]))
+                .is_ok()
+        );
+    }
 }

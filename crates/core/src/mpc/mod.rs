@@ -1,6 +1,9 @@
 //! Model-predictive position control (issue 9): a linear MPC on the
-//! discretized planar model of the robot, solved by clarabel, whose plan the
-//! 200 Hz loop tracks with the LQR.
+//! discretized planar model of the robot, whose plan the 200 Hz loop tracks
+//! with the LQR. The QP is solved by bbr's own Riccati interior-point method
+//! (issue 18, [`MpcSolverKind::Riccati`], the default: O(N), no allocation
+//! in a solve, warm started) or by clarabel ([`MpcSolverKind::Clarabel`],
+//! the reference).
 //!
 //! # The model
 //!
@@ -50,16 +53,50 @@
 //! The terminal set is hard: a start from which the body cannot be brought
 //! upright within the horizon (and the torque bound) makes the QP
 //! infeasible and the solve fails; the loop then falls back to the LQR.
+//!
+//! # The solvers
+//!
+//! Both solve this QP as it stands, the tilt and speed bounds as
+//! second-order cones (no polytopic approximation, so no conservatism), to
+//! `tolerance`. A solve stopped by `max_iterations` (or clarabel's
+//! `time_limit_s`) is [`MpcError::Capped`]: no plan, and counted by the
+//! planner ([`MpcPlanner::counts`]). The Riccati solver
+//! (`riccati_ipm`) is a primal-dual interior-point method whose Newton
+//! steps are solved by a Riccati recursion over the horizon's stages;
+//! clarabel (`clarabel_qp`) solves the sparse form.
 
+mod clarabel_qp;
+mod cones;
 mod planner;
+mod qp;
+mod riccati_ipm;
 
-pub use planner::MpcPlanner;
+pub use planner::{MpcPlanner, MpcSolveCounts};
 
 use crate::control::StateVector;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// The most steps a plan can hold.
-pub const MAX_HORIZON: usize = 64;
+/// The most steps a plan can hold (a 2.56 s horizon at 20 ms).
+pub const MAX_HORIZON: usize = 128;
+
+/// Which solver solves the planner's QP.
+///
+/// Both solve the same QP (the module documentation's, second-order cones
+/// and all) to the same tolerance; `tests/mpc_agreement.rs` holds them to
+/// each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MpcSolverKind {
+    /// bbr's own: a primal-dual interior-point method whose Newton steps are
+    /// solved by a Riccati recursion over the horizon (O(N)), on fixed-size
+    /// blocks allocated at construction, warm-started from the previous plan
+    /// shifted by a step. Allocates nothing while it solves.
+    #[default]
+    Riccati,
+    /// clarabel on the sparse QP (the reference; allocates while it solves).
+    Clarabel,
+}
 
 /// Indices of the planar states in the 10-state vector: x_S, y_S, ψx, ψy,
 /// ẋ_S, ẏ_S, ψ̇x, ψ̇y.
@@ -99,6 +136,8 @@ impl Default for MpcWeights {
 /// The planner's settings (see [`MpcSettings::builder`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcSettings {
+    /// The QP solver.
+    pub solver: MpcSolverKind,
     /// Steps in the horizon, 1..=[`MAX_HORIZON`].
     pub horizon_steps: usize,
     /// The model's step \[s\].
@@ -118,6 +157,8 @@ pub struct MpcSettings {
     pub max_iterations: u32,
     /// The solver's time limit per solve \[s\] (`f64::INFINITY`: none, the
     /// iteration limit still bounds a solve; for deterministic simulation).
+    /// clarabel's only: the Riccati solver reads no clock (bbr-core does no
+    /// I/O); its iteration limit bounds it.
     pub time_limit_s: f64,
     /// The solver's gap and feasibility tolerance (relative and absolute).
     pub tolerance: f64,
@@ -126,6 +167,7 @@ pub struct MpcSettings {
 impl Default for MpcSettings {
     fn default() -> Self {
         Self {
+            solver: MpcSolverKind::default(),
             horizon_steps: 50,
             step_s: 0.02,
             weights: MpcWeights::default(),
@@ -187,7 +229,7 @@ impl MpcSettings {
             return Err(MpcSettingsError {
                 field: "horizon_steps",
                 value: self.horizon_steps as f64,
-                rule: "must be in 1..=64",
+                rule: "must be in 1..=128",
             });
         }
         positive("step_s", self.step_s)?;
@@ -261,6 +303,7 @@ macro_rules! setter {
 }
 
 impl MpcSettingsBuilder {
+    setter!(solver, MpcSolverKind, "The QP solver.");
     setter!(horizon_steps, usize, "Steps in the horizon.");
     setter!(step_s, f64, "The model's step \\[s\\].");
     setter!(weights, MpcWeights, "The cost's weights.");
@@ -453,8 +496,25 @@ pub enum MpcError {
         /// Steps needed.
         horizon: usize,
     },
-    /// The solver did not find a solution (infeasible start, iteration or
-    /// time limit).
+    /// The solver stopped at its iteration (or, clarabel, time) limit
+    /// before it converged: no plan; the caller falls back and counts it.
+    #[error("the solver stopped at its limit after {iterations} iterations")]
+    Capped {
+        /// Iterations made.
+        iterations: u32,
+    },
+    /// The solver did not find a solution (an infeasible start, a numerical
+    /// failure).
     #[error("no solution: {0}")]
     Solve(String),
+    /// The Riccati solver failed numerically (a singular step, no progress).
+    #[error("no solution: {0}")]
+    Numerical(&'static str),
+}
+
+impl MpcError {
+    /// Whether the solve was stopped by its iteration or time limit.
+    pub fn is_capped(&self) -> bool {
+        matches!(self, MpcError::Capped { .. })
+    }
 }
