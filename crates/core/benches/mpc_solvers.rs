@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 fn planner(solver: MpcSolverKind, horizon_steps: usize) -> Option<MpcPlanner> {
     let settings = MpcSettings::builder()
         .solver(solver)
+        .time_limit_s(f64::INFINITY)
         .horizon_steps(horizon_steps)
         .build()
         .ok()?;

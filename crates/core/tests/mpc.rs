@@ -327,16 +327,17 @@ fn the_solver_is_chosen_by_its_lowercase_name() {
     assert_eq!(kind("\"riccati\"").unwrap(), MpcSolverKind::Riccati);
     assert_eq!(kind("\"clarabel\"").unwrap(), MpcSolverKind::Clarabel);
     assert!(kind("\"Clarabel\"").is_err());
-    assert_eq!(MpcSettings::default().solver, MpcSolverKind::Riccati);
+    // clarabel until the Riccati solver passes tests/mpc_agreement.rs.
+    assert_eq!(MpcSettings::default().solver, MpcSolverKind::Clarabel);
     let planner = MpcPlanner::new(
         &model(),
         &MpcSettings::builder()
-            .solver(MpcSolverKind::Clarabel)
+            .solver(MpcSolverKind::Riccati)
             .build()
             .unwrap(),
     )
     .unwrap();
-    assert_eq!(planner.solver(), MpcSolverKind::Clarabel);
+    assert_eq!(planner.solver(), MpcSolverKind::Riccati);
 }
 
 #[test]

@@ -20,6 +20,7 @@ fn a_riccati_solve_allocates_nothing() {
             &model(),
             &MpcSettings::builder()
                 .solver(MpcSolverKind::Clarabel)
+                .time_limit_s(f64::INFINITY)
                 .horizon_steps(horizon_steps)
                 .build()
                 .unwrap(),

@@ -1,9 +1,9 @@
 //! Model-predictive position control (issue 9): a linear MPC on the
 //! discretized planar model of the robot, whose plan the 200 Hz loop tracks
-//! with the LQR. The QP is solved by bbr's own Riccati interior-point method
-//! (issue 18, [`MpcSolverKind::Riccati`], the default: O(N), no allocation
-//! in a solve, warm started) or by clarabel ([`MpcSolverKind::Clarabel`],
-//! the reference).
+//! with the LQR. The QP is solved by clarabel ([`MpcSolverKind::Clarabel`],
+//! the default and the reference) or by bbr's own Riccati interior-point
+//! method (issue 18, [`MpcSolverKind::Riccati`]: O(N), no allocation in a
+//! solve, warm started; not yet as accurate as issue 18 asks).
 //!
 //! # The model
 //!
@@ -91,10 +91,13 @@ pub enum MpcSolverKind {
     /// bbr's own: a primal-dual interior-point method whose Newton steps are
     /// solved by a Riccati recursion over the horizon (O(N)), on fixed-size
     /// blocks allocated at construction, warm-started from the previous plan
-    /// shifted by a step. Allocates nothing while it solves.
-    #[default]
+    /// shifted by a step. Allocates nothing while it solves. Not the
+    /// default yet: it does not reach the agreement with clarabel that
+    /// issue 18 asks (1e-6 in the first input; ~2e-3 on the worst of the
+    /// 1000 plans of `tests/mpc_agreement.rs`).
     Riccati,
     /// clarabel on the sparse QP (the reference; allocates while it solves).
+    #[default]
     Clarabel,
 }
 

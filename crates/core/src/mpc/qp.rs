@@ -32,9 +32,9 @@ pub(crate) type StateVec = SVector<f64, NX>;
 pub(crate) type InputVec = SVector<f64, NU>;
 
 /// The QP: minimize Σ_{k=1}^{N−1} ½(x_k − r_k)ᵀQ(x_k − r_k) + ½(x_N − r_N)ᵀP(x_N − r_N)
-/// + Σ_k ½ r u_kᵀu_k + Σ_{k,c} (½ slack_quadratic[c] ε_{c,k}² + slack_linear[c] ε_{c,k})
-/// under the module documentation's constraints (the ½ on every term:
-/// clarabel's ½ zᵀPz convention).
+/// plus Σ_k ½ r u_kᵀu_k and Σ_{k,c} (½ slack_quadratic\[c\] ε_{c,k}² +
+/// slack_linear\[c\] ε_{c,k}) under the module documentation's constraints
+/// (the ½ on every term: clarabel's ½ zᵀPz convention).
 #[derive(Debug, Clone)]
 pub(crate) struct MpcQp {
     /// Steps N.

@@ -39,13 +39,26 @@
 //! a failure) it starts from the CVXOPT initial point (the Newton system
 //! with W = I, shifted into the cones).
 //!
-//! # Termination
+//! # Termination, and what is not right yet
 //!
 //! Solved when the primal residuals (dynamics, terminal set, cones) are
 //! within `tolerance` of (1 + the data's size), the dual residuals within
-//! `tolerance` of (1 + the linear cost's size, per block) and the duality
-//! gap sᵀλ within `tolerance` of (1 + the plan's cost). At the iteration
-//! cap the status is [`IpmStatus::Capped`].
+//! [`DUAL_TOLERANCE_FACTOR`] × `tolerance` of the dual terms' size (per
+//! block, as clarabel measures them) and the gap sᵀλ within
+//! [`GAP_TOLERANCE_FACTOR`] × `tolerance` of (1 + the plan's cost). At the
+//! iteration cap the status is [`IpmStatus::Capped`].
+//!
+//! The factors are there because the reduced Newton system loses the
+//! multipliers of nearly active constraints: it forms W⁻² ~ λ/s, which
+//! grows without bound as s → 0 (above all on ε ≥ 0, whose λ sits at the
+//! 10⁸ penalty), so rounding in Δz reaches Δλ scaled by it, and the dual
+//! residual, after falling to ~1e-13, climbs back once the gap is below
+//! ~1e-7 of the cost; one step of iterative refinement on the unreduced
+//! system does not recover it. With the factors the solve stops before
+//! that, but not always at the optimum: on the 1000 plans of
+//! `tests/mpc_agreement.rs` the worst first input is 2e-3 off clarabel's.
+//! Solving the unreduced (quasi-definite) system per stage instead would
+//! avoid forming W⁻².
 
 use super::ReferencePreview;
 use super::cones::{self, NtScaling};
@@ -61,14 +74,19 @@ type Vec6 = SVector<f64, 6>;
 
 /// The complementarity a warm start's cone pairs are pushed back to.
 pub(crate) const WARM_MU: f64 = 1e-4;
-/// The dual residual's tolerance relative to the primal's and the gap's:
-/// the reduced Newton system computes the multipliers of nearly active
-/// constraints as W⁻²(GΔz + …) with W⁻² ~ λ/s → ∞, so their dual residual
-/// stalls at rounding × λ/s; the primal (the plan) is unaffected.
-const DUAL_TOLERANCE_FACTOR: f64 = 1.0;
+/// The dual residual's tolerance relative to the primal's (see the module
+/// documentation: the reduced system's multipliers stall).
+const DUAL_TOLERANCE_FACTOR: f64 = 1e4;
+/// The gap's tolerance relative to the primal's: below ~10⁻⁷ of the cost
+/// the stalling multipliers (above) make further steps worthless.
+const GAP_TOLERANCE_FACTOR: f64 = 1e2;
+/// The share of a slack's penalty its cone's multiplier starts with (the
+/// rest: its ε ≥ 0's), between a bound met (all on ε ≥ 0) and broken (all
+/// on the cone).
+const COLD_SHARE: f64 = 0.5;
 /// The iterate is taken within this factor of the tolerance when the next
 /// step fails on rounding.
-const REDUCED_TOLERANCE_FACTOR: f64 = 1e3;
+const REDUCED_TOLERANCE_FACTOR: f64 = 1.0;
 /// The slacks' Hessian that holds them still (the cold start's first step).
 const FROZEN: f64 = 1e300;
 /// A cone's point is kept this far inside, relative to its size.
@@ -276,6 +294,13 @@ pub(crate) struct RiccatiIpm {
     fac: Factor,
     sweep: Sweep,
     dir: Direction,
+    /// The complementarity's right-hand side c = v \ d_s per cone.
+    comp: Blocks,
+    /// Iterative refinement: the unreduced system's residual, its cones'
+    /// right-hand side and the correction.
+    res2: Blocks,
+    t2: Blocks,
+    dir2: Direction,
 }
 
 /// The step keeps a cone's point inside in exact arithmetic; near the
@@ -351,6 +376,10 @@ impl RiccatiIpm {
                 kff: vec![InputVec::zeros(); n],
             },
             dir: Direction::new(n),
+            comp: Blocks::new(n),
+            res2: Blocks::new(n),
+            t2: Blocks::new(n),
+            dir2: Direction::new(n),
             qp,
         }
     }
@@ -419,14 +448,10 @@ impl RiccatiIpm {
                 return (IpmStatus::Failed("non-finite iterate"), iterations);
             }
             let tol = self.tolerance;
-            let trace = std::env::var_os("BBR_IPM_TRACE").is_some();
-            if trace {
-                eprintln!(
-                    "it {iterations}: pres {pres:.2e} dres {dres:.2e} gap {gap:.2e} cost {cost:.6e}"
-                );
-            }
             let within = |t: f64| {
-                pres <= t && dres <= DUAL_TOLERANCE_FACTOR * t && gap <= t * (1.0 + cost.abs())
+                pres <= t
+                    && dres <= DUAL_TOLERANCE_FACTOR * t
+                    && gap <= GAP_TOLERANCE_FACTOR * t * (1.0 + cost.abs())
             };
             if within(tol) {
                 return (IpmStatus::Solved, iterations);
@@ -454,18 +479,15 @@ impl RiccatiIpm {
             iterations += 1;
             // Predictor (affine scaling): d_s = −v∘v.
             self.rhs_affine();
-            self.newton();
+            self.newton(false);
             let alpha_aff = self.max_step().min(1.0);
             let sigma = self.sigma(alpha_aff, mu);
             // Corrector: d_s = −v∘v − (W⁻¹Δs_a)∘(WΔλ_a) + σμe.
             self.corrector_terms();
             self.rhs_combined(sigma * mu);
-            self.newton();
+            self.newton(true);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
-            if trace {
-                eprintln!("   alpha_aff {alpha_aff:.3e} sigma {sigma:.3e} alpha {alpha:.3e}");
-            }
-            if !(alpha > 1e-12) {
+            if alpha.is_nan() || alpha <= 1e-12 {
                 return fail("no step", iterations);
             }
             self.step(alpha);
@@ -532,9 +554,6 @@ impl RiccatiIpm {
                 gx[pair[1]] -= it.l_soc[j][c][2];
             }
             r.x[j] = gx;
-            if std::env::var_os("BBR_IPM_TRACE").is_some() && gx.amax() > dres_x {
-                eprintln!("     dres x stage {j}: {:?}", gx.as_slice());
-            }
             dres_x = dres_x.max(gx.amax());
             // Dual, u_j.
             r.u[j] = qp.r * it.u[j] - bt * it.y[j] + self.g_u.transpose() * it.l_tq[j];
@@ -580,15 +599,8 @@ impl RiccatiIpm {
             sc.w_tq[j] = it.s_tq[j].zip_map(&it.l_tq[j], |s, l| (s / l).sqrt());
             sc.w_e[j] = it.s_e[j].zip_map(&it.l_e[j], |s, l| (s / l).sqrt());
             for c in 0..2 {
-                let Some(w) = NtScaling::new(&it.s_soc[j][c], &it.l_soc[j][c]) else {
-                    if std::env::var_os("BBR_IPM_TRACE").is_some() {
-                        eprintln!(
-                            "left: stage {j} cone {c}: s {:?} l {:?}",
-                            it.s_soc[j][c], it.l_soc[j][c]
-                        );
-                    }
-                    return Err("a cone's iterate left the cone");
-                };
+                let w = NtScaling::new(&it.s_soc[j][c], &it.l_soc[j][c])
+                    .ok_or("a cone's iterate left the cone")?;
                 sc.w_soc[j][c] = w;
                 sc.winv2_soc[j][c] = w.inverse_squared();
             }
@@ -685,12 +697,16 @@ impl RiccatiIpm {
 
     /// t for the predictor: W⁻² r_s − λ.
     fn rhs_affine(&mut self) {
-        let (it, r, sc, t) = (&self.it, &self.res, &self.sc, &mut self.t);
+        let (it, r, sc, t, cm) = (&self.it, &self.res, &self.sc, &mut self.t, &mut self.comp);
         for j in 0..self.qp.n {
             t.tq[j] = r.tq[j].zip_zip_map(&sc.w_tq[j], &it.l_tq[j], |r, w, l| r / (w * w) - l);
             t.se[j] = r.se[j].zip_zip_map(&sc.w_e[j], &it.l_e[j], |r, w, l| r / (w * w) - l);
+            // c = v \ (−v∘v) = −v.
+            cm.tq[j] = it.s_tq[j].zip_map(&it.l_tq[j], |s, l| -(s * l).sqrt());
+            cm.se[j] = it.s_e[j].zip_map(&it.l_e[j], |s, l| -(s * l).sqrt());
             for c in 0..2 {
                 t.soc[j][c] = sc.winv2_soc[j][c] * r.soc[j][c] - it.l_soc[j][c];
+                cm.soc[j][c] = -sc.w_soc[j][c].apply(&it.l_soc[j][c]);
             }
         }
     }
@@ -712,41 +728,163 @@ impl RiccatiIpm {
 
     /// t for the corrector: W⁻² r_s − λ + W⁻¹ (v \ (σμe − corr)).
     fn rhs_combined(&mut self, sigma_mu: f64) {
-        let (it, r, sc, t) = (&self.it, &self.res, &self.sc, &mut self.t);
+        let (it, r, sc, t, cm) = (&self.it, &self.res, &self.sc, &mut self.t, &mut self.comp);
         for j in 0..self.qp.n {
             for i in 0..6 {
                 let (w, l, s) = (sc.w_tq[j][i], it.l_tq[j][i], it.s_tq[j][i]);
                 t.tq[j][i] = r.tq[j][i] / (w * w) - l + (sigma_mu - sc.corr_tq[j][i]) / s;
+                let v = (s * l).sqrt();
+                cm.tq[j][i] = -v + (sigma_mu - sc.corr_tq[j][i]) / v;
             }
             for i in 0..2 {
                 let (w, l, s) = (sc.w_e[j][i], it.l_e[j][i], it.s_e[j][i]);
                 t.se[j][i] = r.se[j][i] / (w * w) - l + (sigma_mu - sc.corr_e[j][i]) / s;
+                let v = (s * l).sqrt();
+                cm.se[j][i] = -v + (sigma_mu - sc.corr_e[j][i]) / v;
             }
             for c in 0..2 {
                 let w = &sc.w_soc[j][c];
                 let v = w.apply(&it.l_soc[j][c]);
                 let d = cones::identity() * sigma_mu - sc.corr_soc[j][c];
-                t.soc[j][c] = sc.winv2_soc[j][c] * r.soc[j][c] - it.l_soc[j][c]
-                    + w.apply_inverse(&cones::jordan_solve(&v, &d));
+                let vd = cones::jordan_solve(&v, &d);
+                t.soc[j][c] =
+                    sc.winv2_soc[j][c] * r.soc[j][c] - it.l_soc[j][c] + w.apply_inverse(&vd);
+                cm.soc[j][c] = -v + vd;
             }
         }
     }
 
     /// The Newton direction for the right-hand side in `res` (dual and
-    /// primal residuals) and `t` (the cones'), into `dir`.
-    fn newton(&mut self) {
+    /// primal residuals) and `t` (the cones'), into `dir`; with `refine`,
+    /// one step of iterative refinement on the unreduced system.
+    fn newton(&mut self, refine: bool) {
+        solve_kkt(
+            &self.qp,
+            &self.g_u,
+            &self.fac,
+            &self.sc,
+            &mut self.sweep,
+            &self.res,
+            &self.t,
+            &mut self.dir,
+        );
+        if refine {
+            self.refine();
+        }
+    }
+
+    /// The unreduced Newton system's residual at `dir` (its dual, primal
+    /// and cone rows, and the scaled complementarity W⁻¹Δs + WΔλ = c) into
+    /// `res2`, solved for a correction into `dir2`, added to `dir`. The
+    /// residual is computed without the reduction's W⁻², so the correction
+    /// recovers what rounding amplified by W⁻² lost (the multipliers of
+    /// nearly active constraints).
+    fn refine(&mut self) {
         let qp = &self.qp;
         let n = qp.n;
         let (a, b) = (&qp.a_d, &qp.b_d);
         let at = a.transpose();
         let bt = b.transpose();
-        let (r, t, f, sw, d) = (
-            &self.res,
-            &self.t,
+        let (r, d, sc, cm) = (&self.res, &self.dir, &self.sc, &self.comp);
+        let (r2, t2) = (&mut self.res2, &mut self.t2);
+        for j in 0..n {
+            let dxp = if j == 0 {
+                StateVec::zeros()
+            } else {
+                d.x[j - 1]
+            };
+            let hx = if j + 1 < n {
+                StateVec::from_fn(|i, _| qp.q_diag[i] * d.x[j][i])
+            } else {
+                qp.p_terminal * d.x[j]
+            };
+            let mut gx = r.x[j] + hx + d.y[j];
+            if j + 1 < n {
+                gx -= at * d.y[j + 1];
+            } else {
+                for (o, &i) in TERMINAL.iter().enumerate() {
+                    gx[i] += d.yt[o];
+                }
+            }
+            for (c, pair) in PAIRS.iter().enumerate() {
+                gx[pair[0]] -= d.l_soc[j][c][1];
+                gx[pair[1]] -= d.l_soc[j][c][2];
+                r2.e[j][c] =
+                    r.e[j][c] + qp.slack_quadratic[c] * d.e[j][c] - d.l_soc[j][c][0] - d.l_e[j][c];
+                let gdz = -Vector3::new(d.e[j][c], d.x[j][pair[0]], d.x[j][pair[1]]);
+                let rs = gdz + d.s_soc[j][c] + r.soc[j][c];
+                let w = &sc.w_soc[j][c];
+                let rc = w.apply_inverse(&d.s_soc[j][c]) + w.apply(&d.l_soc[j][c]) - cm.soc[j][c];
+                r2.soc[j][c] = rs;
+                t2.soc[j][c] = sc.winv2_soc[j][c] * rs - w.apply_inverse(&rc);
+            }
+            r2.x[j] = gx;
+            r2.u[j] = r.u[j] + qp.r * d.u[j] - bt * d.y[j] + self.g_u.transpose() * d.l_tq[j];
+            r2.dyn_[j] = d.x[j] - a * dxp - b * d.u[j] + r.dyn_[j];
+            let rs = self.g_u * d.u[j] + d.s_tq[j] + r.tq[j];
+            r2.tq[j] = rs;
+            for i in 0..6 {
+                let w = sc.w_tq[j][i];
+                let rc = d.s_tq[j][i] / w + w * d.l_tq[j][i] - cm.tq[j][i];
+                t2.tq[j][i] = rs[i] / (w * w) - rc / w;
+            }
+            let rs = -d.e[j] + d.s_e[j] + r.se[j];
+            r2.se[j] = rs;
+            for i in 0..2 {
+                let w = sc.w_e[j][i];
+                let rc = d.s_e[j][i] / w + w * d.l_e[j][i] - cm.se[j][i];
+                t2.se[j][i] = rs[i] / (w * w) - rc / w;
+            }
+        }
+        let xn = &d.x[n - 1];
+        r2.term = Vector4::from_fn(|o, _| xn[TERMINAL[o]]) + r.term;
+        solve_kkt(
+            qp,
+            &self.g_u,
             &self.fac,
+            sc,
             &mut self.sweep,
-            &mut self.dir,
+            &self.res2,
+            &self.t2,
+            &mut self.dir2,
         );
+        let (d, c) = (&mut self.dir, &self.dir2);
+        for j in 0..n {
+            d.x[j] += c.x[j];
+            d.u[j] += c.u[j];
+            d.e[j] += c.e[j];
+            d.y[j] += c.y[j];
+            d.s_tq[j] += c.s_tq[j];
+            d.l_tq[j] += c.l_tq[j];
+            d.s_e[j] += c.s_e[j];
+            d.l_e[j] += c.l_e[j];
+            for k in 0..2 {
+                d.s_soc[j][k] += c.s_soc[j][k];
+                d.l_soc[j][k] += c.l_soc[j][k];
+            }
+        }
+        d.yt += c.yt;
+    }
+}
+
+/// The Newton direction for the dual and primal residuals `r` and the
+/// cones' right-hand side `t` (t = W⁻² r_s + W⁻¹ c), into `d`.
+#[allow(clippy::too_many_arguments)]
+fn solve_kkt(
+    qp: &MpcQp,
+    g_u: &SMatrix<f64, 6, NU>,
+    f: &Factor,
+    sc: &Scalings,
+    sw: &mut Sweep,
+    r: &Blocks,
+    t: &Blocks,
+    d: &mut Direction,
+) {
+    {
+        let n = qp.n;
+        let (a, b) = (&qp.a_d, &qp.b_d);
+        let at = a.transpose();
+        let bt = b.transpose();
         // Reduced gradients g = r_z + Gᵀ t, the slacks eliminated.
         for j in 0..n {
             let mut gx = r.x[j];
@@ -763,7 +901,7 @@ impl RiccatiIpm {
             }
             sw.g_x[j] = gx;
             sw.g_e[j] = ge;
-            sw.g_u[j] = r.u[j] + self.g_u.transpose() * t.tq[j];
+            sw.g_u[j] = r.u[j] + g_u.transpose() * t.tq[j];
         }
         // Backward: Δx_{j+1} = A Δx_j + B Δu_j + c_j, c_j = −r_dyn.
         sw.p[n - 1] = sw.g_x[n - 1];
@@ -802,47 +940,34 @@ impl RiccatiIpm {
                     -(sw.g_e[j][c] + hxe[0] * dx[pair[0]] + hxe[1] * dx[pair[1]]) / f.h_ee[j][c];
                 let gdz = -Vector3::new(d.e[j][c], dx[pair[0]], dx[pair[1]]);
                 d.s_soc[j][c] = -r.soc[j][c] - gdz;
-                d.l_soc[j][c] = self.sc.winv2_soc[j][c] * gdz + t.soc[j][c];
+                d.l_soc[j][c] = sc.winv2_soc[j][c] * gdz + t.soc[j][c];
             }
-            let gdz = self.g_u * d.u[j];
+            let gdz = g_u * d.u[j];
             d.s_tq[j] = -r.tq[j] - gdz;
-            d.l_tq[j] = gdz.zip_map(&self.sc.w_tq[j], |g, w| g / (w * w)) + t.tq[j];
-            // Δλ of ε ≥ 0 from the slacks' dual row (quad Δε − Δλ_soc,0 − Δλ_ε
-            // = −r_ε), not from W⁻²(GΔz) + t: with λ at the 10⁸ penalty and
-            // s → 0, W⁻² = λ/s would scale Δε's rounding into it.
+            d.l_tq[j] = gdz.zip_map(&sc.w_tq[j], |g, w| g / (w * w)) + t.tq[j];
             let gdz = -d.e[j];
             d.s_e[j] = -r.se[j] - gdz;
-            for c in 0..2 {
-                d.l_e[j][c] = r.e[j][c] + qp.slack_quadratic[c] * d.e[j][c] - d.l_soc[j][c][0];
-            }
+            d.l_e[j] = gdz.zip_map(&sc.w_e[j], |g, w| g / (w * w)) + t.se[j];
         }
     }
+}
 
+impl RiccatiIpm {
     /// The largest step along `dir` that keeps s and λ in their cones.
     fn max_step(&self) -> f64 {
         let (it, d) = (&self.it, &self.dir);
         let mut a = f64::INFINITY;
-        let mut which = (0, 0);
         for j in 0..self.qp.n {
-            let c6 = [
-                nonneg_step(&it.s_tq[j], &d.s_tq[j]),
-                nonneg_step(&it.l_tq[j], &d.l_tq[j]),
-                nonneg_step(&it.s_e[j], &d.s_e[j]),
-                nonneg_step(&it.l_e[j], &d.l_e[j]),
-                cones::max_step(&it.s_soc[j][0], &d.s_soc[j][0]),
-                cones::max_step(&it.l_soc[j][0], &d.l_soc[j][0]),
-                cones::max_step(&it.s_soc[j][1], &d.s_soc[j][1]),
-                cones::max_step(&it.l_soc[j][1], &d.l_soc[j][1]),
-            ];
-            for (i, v) in c6.iter().enumerate() {
-                if *v < a {
-                    a = *v;
-                    which = (j, i);
-                }
+            a = a
+                .min(nonneg_step(&it.s_tq[j], &d.s_tq[j]))
+                .min(nonneg_step(&it.l_tq[j], &d.l_tq[j]))
+                .min(nonneg_step(&it.s_e[j], &d.s_e[j]))
+                .min(nonneg_step(&it.l_e[j], &d.l_e[j]));
+            for c in 0..2 {
+                a = a
+                    .min(cones::max_step(&it.s_soc[j][c], &d.s_soc[j][c]))
+                    .min(cones::max_step(&it.l_soc[j][c], &d.l_soc[j][c]));
             }
-        }
-        if std::env::var_os("BBR_IPM_TRACE").is_some() {
-            eprintln!("      limited by stage {} kind {}", which.0, which.1);
         }
         a
     }
@@ -923,7 +1048,7 @@ impl RiccatiIpm {
             self.t.se[j] = self.res.se[j];
             self.t.soc[j] = self.res.soc[j];
         }
-        self.newton();
+        self.newton(false);
         let lin = self.qp.slack_linear;
         let (it, d) = (&mut self.it, &self.dir);
         let shift_nonneg = |v: f64| if v >= 1.0 { v } else { 1.0 };
@@ -944,10 +1069,10 @@ impl RiccatiIpm {
             it.l_tq[j] = d.l_tq[j].map(shift_nonneg);
             it.e[j] = Vector2::zeros();
             it.s_e[j] = Vector2::from(lin.map(|l| 1.0 / l));
-            it.l_e[j] = Vector2::from(lin);
-            for c in 0..2 {
+            it.l_e[j] = Vector2::from(lin.map(|l| (1.0 - COLD_SHARE) * l));
+            for (c, l) in lin.iter().enumerate() {
                 it.s_soc[j][c] = shift_soc(d.s_soc[j][c]);
-                it.l_soc[j][c] = shift_soc(d.l_soc[j][c]);
+                it.l_soc[j][c] = shift_soc(d.l_soc[j][c]) + cones::identity() * (COLD_SHARE * l);
             }
         }
         it.yt = d.yt;
