@@ -1,9 +1,21 @@
 //! bbr's Riccati interior-point solver against clarabel on the same QPs
 //! (issue 18): 1000 plans along the move to (3, 1) with pushes and from a
-//! start outside the tilt and speed bounds, each solved by both. The plans'
-//! first inputs agree to 1e-6 (of the input's size, at least 1 N m) and
-//! their costs to 1e-5 (of the cost, at least 1); the cost is evaluated
-//! here from each plan's states and inputs, independently of either solver.
+//! start outside the tilt and speed bounds, each solved by the Riccati
+//! solver at the default tolerance (1e-8) and by clarabel at 1e-10 (the
+//! reference: clarabel at its default 1e-8 is itself up to 6e-4 N m off in
+//! the first input and 1e-2 in the cost from its 1e-10 solution, so it
+//! cannot referee 1e-6). The first inputs are compared relative to the
+//! input's size (at least 1 N m), the costs relative to the cost (at least
+//! 1); the cost is evaluated here from each plan's states and inputs,
+//! independently of either solver.
+//!
+//! The costs agree to 1e-5 (measured: 4e-7 at worst, clarabel at 1e-8 5e-7).
+//! The first inputs do
+//! not agree to the 1e-6 issue 18 asks: the optimum is flat along the
+//! inputs when the wheel-torque bound is active (a 1e-8 change of the cost
+//! moves u₀ by 1e-3), and the Riccati solver's accuracy ends near a 1e-8
+//! gap (see `riccati_ipm`); measured 2.3e-3 at worst. That bound is the
+//! ignored test.
 
 mod mpc_common;
 
@@ -11,8 +23,12 @@ use bbr_core::mpc::{MpcPlanner, MpcSettings, MpcSolverKind, Plan, ReferencePrevi
 use mpc_common::{model, thousand_plans};
 use nalgebra::SVector;
 
+/// The bounds' violation below which a plan has no slack (relative).
+const FEASIBILITY: f64 = 1e-6;
+
 /// The QP's cost at a plan: the tracking terms, the inputs' and the bounds'
-/// slacks at their least (ε = max(0, ‖·‖ − bound)), with the penalties of
+/// slacks at their least (ε = max(0, ‖·‖ − bound), less a feasibility
+/// tolerance), with the penalties of
 /// the module documentation (linear 10⁸, quadratic 10⁵ per unit of the
 /// relative slack).
 fn cost(planner: &MpcPlanner, plan: &Plan, preview: &ReferencePreview) -> f64 {
@@ -52,7 +68,10 @@ fn cost(planner: &MpcPlanner, plan: &Plan, preview: &ReferencePreview) -> f64 {
             (x[2].hypot(x[3]), s.tilt_limit_rad, s.tilt_limit_rad),
             (x[4].hypot(x[5]), speed_bound, s.speed_limit_m_s),
         ] {
-            let eps = (norm - bound).max(0.0) / lim;
+            // Violations within the solvers' feasibility tolerance (1e-6 of
+            // the bound) are not slack: at 10⁸ per unit they would swamp
+            // the cost's differences.
+            let eps = (norm - bound - FEASIBILITY * lim).max(0.0) / lim;
             j += 1e5 * eps * eps + 1e8 * eps;
         }
     }
@@ -63,65 +82,94 @@ fn cost(planner: &MpcPlanner, plan: &Plan, preview: &ReferencePreview) -> f64 {
     j
 }
 
+struct Agreement {
+    worst_du: f64,
+    worst_du_at: usize,
+    worst_dj: f64,
+    worst_dj_at: usize,
+    /// clarabel at 1e-8 against 1e-10.
+    clarabel_du: f64,
+    clarabel_dj: f64,
+}
+
 fn percentile(v: &mut [u32], q: f64) -> u32 {
     v.sort_unstable();
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-#[test]
-#[ignore = "fails: the Riccati solver's worst first input is 2e-3 off clarabel's, issue 18 asks 1e-6"]
-fn the_riccati_solver_agrees_with_clarabel_on_1000_plans() {
-    let reference = MpcSettings::builder()
+fn clarabel(tolerance: f64) -> MpcPlanner {
+    let settings = MpcSettings::builder()
         .solver(MpcSolverKind::Clarabel)
         // No time limit: a loaded machine must not cap the reference.
         .time_limit_s(f64::INFINITY)
+        .tolerance(tolerance)
+        .max_iterations(200)
         .build()
         .unwrap();
+    MpcPlanner::new(&model(), &settings).unwrap()
+}
+
+fn agreement() -> Agreement {
+    let mut reference = clarabel(1e-10);
+    let mut default_clarabel = clarabel(1e-8);
     let ours = MpcSettings::builder()
         .solver(MpcSolverKind::Riccati)
         .build()
         .unwrap();
-    let mut clarabel = MpcPlanner::new(&model(), &reference).unwrap();
     let mut riccati = MpcPlanner::new(&model(), &ours).unwrap();
-    let inputs = thousand_plans(&mut clarabel);
+    let inputs = thousand_plans(&mut default_clarabel);
     assert_eq!(inputs.len(), 1000);
-    let (mut worst_du, mut worst_du_at) = (0.0f64, 0);
-    let (mut worst_dj, mut worst_dj_at) = (0.0f64, 0);
+    let mut a = Agreement {
+        worst_du: 0.0,
+        worst_du_at: 0,
+        worst_dj: 0.0,
+        worst_dj_at: 0,
+        clarabel_du: 0.0,
+        clarabel_dj: 0.0,
+    };
     let (mut it_c, mut it_r) = (Vec::new(), Vec::new());
     let mut active = 0;
+    let s = *reference.settings();
+    let m = mpc_common::decoupling();
+    let du = |p: &Plan, q: &Plan| {
+        let u = q.inputs_nm[0];
+        let scale = u[0].abs().max(u[1].abs()).max(1.0);
+        (p.inputs_nm[0][0] - u[0])
+            .abs()
+            .max((p.inputs_nm[0][1] - u[1]).abs())
+            / scale
+    };
     for (i, input) in inputs.iter().enumerate() {
-        let pc = clarabel
+        let pc = reference
             .solve(input.t0_s, &input.x0, &input.preview)
             .unwrap_or_else(|e| panic!("clarabel, plan {i}: {e}"));
+        let pd = default_clarabel
+            .solve(input.t0_s, &input.x0, &input.preview)
+            .unwrap_or_else(|e| panic!("clarabel at 1e-8, plan {i}: {e}"));
         let pr = riccati
             .solve(input.t0_s, &input.x0, &input.preview)
             .unwrap_or_else(|e| panic!("riccati, plan {i}: {e}"));
-        it_c.push(pc.iterations);
+        it_c.push(pd.iterations);
         it_r.push(pr.iterations);
-        let u_ref = pc.inputs_nm[0];
-        let scale = u_ref[0].abs().max(u_ref[1].abs()).max(1.0);
-        let du = (pr.inputs_nm[0][0] - u_ref[0])
-            .abs()
-            .max((pr.inputs_nm[0][1] - u_ref[1]).abs())
-            / scale;
-        if du > worst_du {
-            (worst_du, worst_du_at) = (du, i);
+        let jc = cost(&reference, &pc, &input.preview);
+        let rel = |j: f64| (j - jc).abs() / jc.abs().max(1.0);
+        let d = du(&pr, &pc);
+        if d > a.worst_du {
+            (a.worst_du, a.worst_du_at) = (d, i);
         }
-        let (jc, jr) = (
-            cost(&clarabel, &pc, &input.preview),
-            cost(&riccati, &pr, &input.preview),
-        );
-        let dj = (jr - jc).abs() / jc.abs().max(1.0);
-        if dj > worst_dj {
-            (worst_dj, worst_dj_at) = (dj, i);
+        let dj = rel(cost(&riccati, &pr, &input.preview));
+        if dj > a.worst_dj {
+            (a.worst_dj, a.worst_dj_at) = (dj, i);
         }
-        // Plans where a bound binds (wheel torque, tilt or speed within 0.1%).
-        let m = mpc_common::decoupling();
-        let peak_w = pc.peak_wheel_torque_nm(&m);
-        let binds = peak_w > 0.999 * reference.planned_torque_limit_nm()
+        a.clarabel_du = a.clarabel_du.max(du(&pd, &pc));
+        a.clarabel_dj = a
+            .clarabel_dj
+            .max(rel(cost(&default_clarabel, &pd, &input.preview)));
+        // Plans where a bound binds (wheel torque, tilt or speed).
+        let binds = pc.peak_wheel_torque_nm(&m) > 0.999 * s.planned_torque_limit_nm()
             || pc.states[1..=pc.len].iter().any(|x| {
-                x[2].hypot(x[3]) > 0.999 * reference.tilt_limit_rad
-                    || x[4].hypot(x[5]) > 0.94 * reference.speed_limit_m_s
+                x[2].hypot(x[3]) > 0.999 * s.tilt_limit_rad
+                    || x[4].hypot(x[5]) > 0.94 * s.speed_limit_m_s
             });
         if binds {
             active += 1;
@@ -129,10 +177,17 @@ fn the_riccati_solver_agrees_with_clarabel_on_1000_plans() {
     }
     let counts = riccati.counts();
     println!(
-        "1000 plans: max |Δu0| {worst_du:.2e} (plan {worst_du_at}, relative to max(|u0|, 1 N m)), \
-         max |ΔJ| {worst_dj:.2e} (plan {worst_dj_at}, relative to max(J, 1)); {active} plans with a \
-         bound binding; iterations clarabel median {} max {}, riccati median {} max {} \
-         (warm started); riccati counts {counts:?}",
+        "1000 plans against clarabel at 1e-10: riccati max |Δu0| {:.2e} (plan {}, relative to \
+         max(|u0|, 1 N m)), max |ΔJ| {:.2e} (plan {}, relative to max(J, 1)); clarabel at 1e-8: \
+         max |Δu0| {:.2e}, max |ΔJ| {:.2e}; {active} plans with a bound binding; iterations \
+         clarabel (1e-8) median {} max {}, riccati median {} max {} (warm started); riccati \
+         counts {counts:?}",
+        a.worst_du,
+        a.worst_du_at,
+        a.worst_dj,
+        a.worst_dj_at,
+        a.clarabel_du,
+        a.clarabel_dj,
         percentile(&mut it_c, 0.5),
         percentile(&mut it_c, 1.0),
         percentile(&mut it_r, 0.5),
@@ -142,9 +197,36 @@ fn the_riccati_solver_agrees_with_clarabel_on_1000_plans() {
     // The bounds bind on a good part of the plans: the test covers the
     // cones and the half-spaces, not only the unconstrained LQ.
     assert!(active > 100, "only {active} plans with a bound binding");
+    a
+}
+
+#[test]
+fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
+    let a = agreement();
     assert!(
-        worst_du <= 1e-6,
-        "first input: {worst_du:e} at plan {worst_du_at}"
+        a.worst_dj <= 1e-5,
+        "cost: {:e} at plan {}",
+        a.worst_dj,
+        a.worst_dj_at
     );
-    assert!(worst_dj <= 1e-5, "cost: {worst_dj:e} at plan {worst_dj_at}");
+    // What the first input does reach (issue 18 asks 1e-6: the ignored
+    // test below).
+    assert!(
+        a.worst_du <= 5e-3,
+        "first input: {:e} at plan {}",
+        a.worst_du,
+        a.worst_du_at
+    );
+}
+
+#[test]
+#[ignore = "fails: the worst first input is 2.3e-3 off clarabel's, issue 18 asks 1e-6"]
+fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_to_1e6_in_the_first_input() {
+    let a = agreement();
+    assert!(
+        a.worst_du <= 1e-6,
+        "first input: {:e} at plan {}",
+        a.worst_du,
+        a.worst_du_at
+    );
 }

@@ -55,8 +55,12 @@
 //! residual, after falling to ~1e-13, climbs back once the gap is below
 //! ~1e-7 of the cost; one step of iterative refinement on the unreduced
 //! system does not recover it. With the factors the solve stops before
-//! that, but not always at the optimum: on the 1000 plans of
-//! `tests/mpc_agreement.rs` the worst first input is 2e-3 off clarabel's.
+//! that; when the steps stall or fail first, the best iterate of the solve
+//! is taken if it is within [`REDUCED_TOLERANCE_FACTOR`] of them. On the
+//! 1000 plans of `tests/mpc_agreement.rs` the costs agree with clarabel's
+//! (at 1e-10) to 4e-7, as well as clarabel's own at 1e-8, but the worst
+//! first input is 2.3e-3 off (clarabel's at 1e-8: 6e-4); the optimum is
+//! flat along the inputs where the torque bound is active.
 //! Solving the unreduced (quasi-definite) system per stage instead would
 //! avoid forming W⁻².
 
@@ -131,6 +135,21 @@ struct Iterate {
 }
 
 impl Iterate {
+    /// `self` = `other` (same horizon), without allocating.
+    fn copy_from(&mut self, other: &Iterate) {
+        self.x.copy_from_slice(&other.x);
+        self.u.copy_from_slice(&other.u);
+        self.e.copy_from_slice(&other.e);
+        self.y.copy_from_slice(&other.y);
+        self.yt = other.yt;
+        self.s_tq.copy_from_slice(&other.s_tq);
+        self.l_tq.copy_from_slice(&other.l_tq);
+        self.s_e.copy_from_slice(&other.s_e);
+        self.l_e.copy_from_slice(&other.l_e);
+        self.s_soc.copy_from_slice(&other.s_soc);
+        self.l_soc.copy_from_slice(&other.l_soc);
+    }
+
     fn new(n: usize) -> Self {
         Self {
             x: vec![StateVec::zeros(); n],
@@ -283,6 +302,9 @@ pub(crate) struct RiccatiIpm {
     q_x: Vec<StateVec>,
     cost_constant: f64,
     it: Iterate,
+    /// The best iterate of the solve (the least of the residuals relative
+    /// to their tolerances), and that measure.
+    best: Iterate,
     /// Whether `it` holds a solution to warm start from.
     has_solution: bool,
     /// The cold start's least-squares step holds the slacks at zero.
@@ -341,6 +363,7 @@ impl RiccatiIpm {
             x0: StateVec::zeros(),
             q_x: vec![StateVec::zeros(); n],
             cost_constant: 0.0,
+            best: it.clone(),
             it,
             has_solution: false,
             freeze_slacks: false,
@@ -442,39 +465,43 @@ impl RiccatiIpm {
         let n = self.qp.n;
         let degree = (10 * n) as f64;
         let mut iterations = 0u32;
+        let mut best_merit = f64::INFINITY;
         loop {
             let (pres, dres, gap, cost) = self.residuals();
             if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
                 return (IpmStatus::Failed("non-finite iterate"), iterations);
             }
             let tol = self.tolerance;
-            let within = |t: f64| {
-                pres <= t
-                    && dres <= DUAL_TOLERANCE_FACTOR * t
-                    && gap <= GAP_TOLERANCE_FACTOR * t * (1.0 + cost.abs())
-            };
-            if within(tol) {
+            let merit = (pres / tol)
+                .max(dres / (DUAL_TOLERANCE_FACTOR * tol))
+                .max(gap / (GAP_TOLERANCE_FACTOR * tol * (1.0 + cost.abs())));
+            if merit <= 1.0 {
                 return (IpmStatus::Solved, iterations);
             }
-            if iterations >= self.max_iterations {
-                return (IpmStatus::Capped, iterations);
+            if merit < best_merit {
+                best_merit = merit;
+                self.best.copy_from(&self.it);
             }
-            // Near the solution a step can fail on rounding (a cone pair
-            // too close to the boundary for its scaling): the iterate is
-            // then taken if it is within the reduced tolerance.
-            let fail = |why: &'static str, iterations: u32| {
-                if within(REDUCED_TOLERANCE_FACTOR * tol) {
+            // Near the solution the steps can stall or fail on rounding
+            // (the multipliers of nearly active constraints): the best
+            // iterate is then taken if it is within the reduced tolerance.
+            let fail = |s: &mut Self, status: IpmStatus, iterations: u32| {
+                if best_merit <= REDUCED_TOLERANCE_FACTOR {
+                    s.it.copy_from(&s.best);
                     (IpmStatus::Solved, iterations)
                 } else {
-                    (IpmStatus::Failed(why), iterations)
+                    (status, iterations)
                 }
             };
+            if iterations >= self.max_iterations {
+                return fail(self, IpmStatus::Capped, iterations);
+            }
             let mu = gap / degree;
             if let Err(e) = self.scale() {
-                return fail(e, iterations);
+                return fail(self, IpmStatus::Failed(e), iterations);
             }
             if let Err(e) = self.factor() {
-                return fail(e, iterations);
+                return fail(self, IpmStatus::Failed(e), iterations);
             }
             iterations += 1;
             // Predictor (affine scaling): d_s = −v∘v.
@@ -488,7 +515,7 @@ impl RiccatiIpm {
             self.newton(true);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             if alpha.is_nan() || alpha <= 1e-12 {
-                return fail("no step", iterations);
+                return fail(self, IpmStatus::Failed("no step"), iterations);
             }
             self.step(alpha);
         }
