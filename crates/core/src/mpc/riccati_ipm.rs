@@ -95,6 +95,8 @@ const REDUCED_TOLERANCE_FACTOR: f64 = 1.0;
 const FROZEN: f64 = 1e300;
 /// A cone's point is kept this far inside, relative to its size.
 const CONE_MARGIN: f64 = 1e-13;
+/// Whether the corrector step is refined once.
+const REFINE: bool = true;
 /// The fraction of the step to the cones' boundary taken.
 const STEP_FRACTION: f64 = 0.99;
 /// The cones' state-vector indices, tilt then speed.
@@ -288,10 +290,69 @@ struct Scalings {
     corr_soc: Vec<[Vector3<f64>; 2]>,
 }
 
+/// A's non-zero entries (the planes' states do not mix: half of A is
+/// zero), for the products of the Riccati recursion.
+#[derive(Debug, Clone)]
+struct SparseA {
+    entries: [(usize, usize, f64); NX * NX],
+    len: usize,
+}
+
+impl SparseA {
+    fn new(a: &Mat8) -> Self {
+        let mut entries = [(0, 0, 0.0); NX * NX];
+        let mut len = 0;
+        for i in 0..NX {
+            for j in 0..NX {
+                if a[(i, j)] != 0.0 {
+                    entries[len] = (i, j, a[(i, j)]);
+                    len += 1;
+                }
+            }
+        }
+        Self { entries, len }
+    }
+
+    /// A m.
+    fn mul<const C: usize>(&self, m: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
+        let mut out = SMatrix::<f64, NX, C>::zeros();
+        for &(i, j, v) in &self.entries[..self.len] {
+            for c in 0..C {
+                out[(i, c)] += v * m[(j, c)];
+            }
+        }
+        out
+    }
+
+    /// Aᵀ m.
+    fn tr_mul<const C: usize>(&self, m: &SMatrix<f64, NX, C>) -> SMatrix<f64, NX, C> {
+        let mut out = SMatrix::<f64, NX, C>::zeros();
+        for &(i, j, v) in &self.entries[..self.len] {
+            for c in 0..C {
+                out[(j, c)] += v * m[(i, c)];
+            }
+        }
+        out
+    }
+
+    /// m A.
+    fn left<const R: usize>(&self, m: &SMatrix<f64, R, NX>) -> SMatrix<f64, R, NX> {
+        let mut out = SMatrix::<f64, R, NX>::zeros();
+        for &(i, j, v) in &self.entries[..self.len] {
+            for r in 0..R {
+                out[(r, j)] += m[(r, i)] * v;
+            }
+        }
+        out
+    }
+}
+
 /// The solver for one QP, with every buffer allocated.
 #[derive(Debug, Clone)]
 pub(crate) struct RiccatiIpm {
     qp: MpcQp,
+    /// A's non-zero entries.
+    a_sparse: SparseA,
     /// The torque half-spaces G_u u ≤ h: rows ±(wheel i).
     g_u: SMatrix<f64, 6, NU>,
     max_iterations: u32,
@@ -357,6 +418,7 @@ impl RiccatiIpm {
         });
         let it = Iterate::new(n);
         Self {
+            a_sparse: SparseA::new(&qp.a_d),
             g_u,
             max_iterations,
             tolerance,
@@ -512,7 +574,7 @@ impl RiccatiIpm {
             // Corrector: d_s = −v∘v − (W⁻¹Δs_a)∘(WΔλ_a) + σμe.
             self.corrector_terms();
             self.rhs_combined(sigma * mu);
-            self.newton(true);
+            self.newton(REFINE);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             if alpha.is_nan() || alpha <= 1e-12 {
                 return fail(self, IpmStatus::Failed("no step"), iterations);
@@ -653,7 +715,6 @@ impl RiccatiIpm {
         let qp = &self.qp;
         let n = qp.n;
         let (a, b) = (&qp.a_d, &qp.b_d);
-        let at = a.transpose();
         let bt = b.transpose();
         let f = &mut self.fac;
         let sc = &self.sc;
@@ -693,19 +754,25 @@ impl RiccatiIpm {
         // Backward: the cost-to-go at x_{j+1} and the gains of u_j.
         f.p[n - 1] = f.h_x[n - 1];
         f.pi[n - 1] = Mat84::from_fn(|i, o| if TERMINAL[o] == i { 1.0 } else { 0.0 });
+        let sa = &self.a_sparse;
         for j in (0..n).rev() {
             let p = f.p[j];
             let pb = p * b;
             let quu = f.h_u[j] + bt * pb;
             let quu_inv = quu.try_inverse().ok_or("a singular input Hessian")?;
-            let k = -(quu_inv * (pb.transpose() * a));
+            // Bᵀ P A.
+            let qux = sa.left(&pb.transpose());
+            let k = -(quu_inv * qux);
+            let bt_pi = bt * f.pi[j];
             f.pb[j] = pb;
             f.quu_inv[j] = quu_inv;
             f.k[j] = k;
-            f.k_nu[j] = -(quu_inv * (bt * f.pi[j]));
+            f.k_nu[j] = -(quu_inv * bt_pi);
             if j > 0 {
+                // Aᵀ P (A + B K), the closed loop formed first (the
+                // expanded Aᵀ P A + (Bᵀ P A)ᵀ K cancels large terms).
                 let acl = a + b * k;
-                let pn = f.h_x[j - 1] + at * (p * acl);
+                let pn = f.h_x[j - 1] + sa.tr_mul(&(p * acl));
                 f.p[j - 1] = 0.5 * (pn + pn.transpose());
                 f.pi[j - 1] = acl.transpose() * f.pi[j];
             }
@@ -713,7 +780,7 @@ impl RiccatiIpm {
         // Forward: the terminal state's sensitivity to ν.
         let mut xi = Mat84::zeros();
         for j in 0..n {
-            xi = a * xi + b * (f.k[j] * xi + f.k_nu[j]);
+            xi = sa.mul(&xi) + b * (f.k[j] * xi + f.k_nu[j]);
         }
         let s = Matrix4::from_fn(|o, c| xi[(TERMINAL[o], c)]);
         f.s_inv = s
@@ -1179,5 +1246,28 @@ impl RiccatiIpm {
                 push_soc(s, l);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sparse_products_are_the_dense_ones() {
+        let a = Mat8::from_fn(|i, j| {
+            if (i + j) % 3 == 0 {
+                0.0
+            } else {
+                (i * 8 + j) as f64 * 0.1 - 2.0
+            }
+        });
+        let sa = SparseA::new(&a);
+        assert!(sa.len < NX * NX);
+        let m = Mat84::from_fn(|i, j| (i as f64 - j as f64 * 0.7).sin());
+        let r = Mat28::from_fn(|i, j| (i as f64 * 1.3 + j as f64).cos());
+        assert!((sa.mul(&m) - a * m).amax() < 1e-12);
+        assert!((sa.tr_mul(&m) - a.transpose() * m).amax() < 1e-12);
+        assert!((sa.left(&r) - r * a).amax() < 1e-12);
     }
 }
