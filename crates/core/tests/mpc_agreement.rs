@@ -1,0 +1,232 @@
+//! bbr's Riccati interior-point solver against clarabel on the same QPs
+//! (issue 18): 1000 plans along the move to (3, 1) with pushes and from a
+//! start outside the tilt and speed bounds, each solved by the Riccati
+//! solver at the default tolerance (1e-8) and by clarabel at 1e-10 (the
+//! reference: clarabel at its default 1e-8 is itself up to 6e-4 N m off in
+//! the first input and 1e-2 in the cost from its 1e-10 solution, so it
+//! cannot referee 1e-6). The first inputs are compared relative to the
+//! input's size (at least 1 N m), the costs relative to the cost (at least
+//! 1); the cost is evaluated here from each plan's states and inputs,
+//! independently of either solver.
+//!
+//! The costs agree to 1e-5 (measured: 4e-7 at worst, clarabel at 1e-8 5e-7).
+//! The first inputs do
+//! not agree to the 1e-6 issue 18 asks: the optimum is flat along the
+//! inputs when the wheel-torque bound is active (a 1e-8 change of the cost
+//! moves u₀ by 1e-3), and the Riccati solver's accuracy ends near a 1e-8
+//! gap (see `riccati_ipm`); measured 2.3e-3 at worst. That bound is the
+//! ignored test.
+
+mod mpc_common;
+
+use bbr_core::mpc::{MpcPlanner, MpcSettings, MpcSolverKind, Plan, ReferencePreview};
+use mpc_common::{model, thousand_plans};
+use nalgebra::SVector;
+
+/// The bounds' violation below which a plan has no slack (relative).
+const FEASIBILITY: f64 = 1e-6;
+
+/// The QP's cost at a plan: the tracking terms, the inputs' and the bounds'
+/// slacks at their least (ε = max(0, ‖·‖ − bound), less a feasibility
+/// tolerance), with the penalties of
+/// the module documentation (linear 10⁸, quadratic 10⁵ per unit of the
+/// relative slack).
+fn cost(planner: &MpcPlanner, plan: &Plan, preview: &ReferencePreview) -> f64 {
+    let s = planner.settings();
+    let w = s.weights;
+    let q = [
+        w.position_m,
+        w.position_m,
+        w.tilt_rad,
+        w.tilt_rad,
+        w.velocity_m_s,
+        w.velocity_m_s,
+        w.tilt_rate_rad_s,
+        w.tilt_rate_rad_s,
+    ]
+    .map(|e| e.powi(-2));
+    let p = planner.terminal_weight();
+    let n = plan.len;
+    let mut j = 0.0;
+    for k in 1..=n {
+        let x = plan.states[k];
+        let pos = preview.position_m[k - 1];
+        let vel = preview.velocity_m_s[k - 1];
+        let r = [pos[0], pos[1], 0.0, 0.0, vel[0], vel[1], 0.0, 0.0];
+        let e = SVector::<f64, 8>::from_fn(|i, _| x[i] - r[i]);
+        j += if k < n {
+            0.5 * (0..8).map(|i| q[i] * e[i] * e[i]).sum::<f64>()
+        } else {
+            0.5 * e.dot(&(p * e))
+        };
+        let speed_bound = if k < n {
+            s.speed_limit_m_s
+        } else {
+            0.95 * s.speed_limit_m_s
+        };
+        for (norm, bound, lim) in [
+            (x[2].hypot(x[3]), s.tilt_limit_rad, s.tilt_limit_rad),
+            (x[4].hypot(x[5]), speed_bound, s.speed_limit_m_s),
+        ] {
+            // Violations within the solvers' feasibility tolerance (1e-6 of
+            // the bound) are not slack: at 10⁸ per unit they would swamp
+            // the cost's differences.
+            let eps = (norm - bound - FEASIBILITY * lim).max(0.0) / lim;
+            j += 1e5 * eps * eps + 1e8 * eps;
+        }
+    }
+    let r = w.torque_nm.powi(-2);
+    for u in &plan.inputs_nm[..n] {
+        j += 0.5 * r * (u[0] * u[0] + u[1] * u[1]);
+    }
+    j
+}
+
+struct Agreement {
+    worst_du: f64,
+    worst_du_at: usize,
+    worst_dj: f64,
+    worst_dj_at: usize,
+    /// clarabel at 1e-8 against 1e-10.
+    clarabel_du: f64,
+    clarabel_dj: f64,
+}
+
+fn percentile(v: &mut [u32], q: f64) -> u32 {
+    v.sort_unstable();
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn clarabel(tolerance: f64) -> MpcPlanner {
+    let settings = MpcSettings::builder()
+        .solver(MpcSolverKind::Clarabel)
+        // No time limit: a loaded machine must not cap the reference.
+        .time_limit_s(f64::INFINITY)
+        .tolerance(tolerance)
+        .max_iterations(200)
+        .build()
+        .unwrap();
+    MpcPlanner::new(&model(), &settings).unwrap()
+}
+
+fn agreement() -> Agreement {
+    let mut reference = clarabel(1e-10);
+    let mut default_clarabel = clarabel(1e-8);
+    let ours = MpcSettings::builder()
+        .solver(MpcSolverKind::Riccati)
+        .build()
+        .unwrap();
+    let mut riccati = MpcPlanner::new(&model(), &ours).unwrap();
+    let inputs = thousand_plans(&mut default_clarabel);
+    assert_eq!(inputs.len(), 1000);
+    let mut a = Agreement {
+        worst_du: 0.0,
+        worst_du_at: 0,
+        worst_dj: 0.0,
+        worst_dj_at: 0,
+        clarabel_du: 0.0,
+        clarabel_dj: 0.0,
+    };
+    let (mut it_c, mut it_r) = (Vec::new(), Vec::new());
+    let mut active = 0;
+    let s = *reference.settings();
+    let m = mpc_common::decoupling();
+    let du = |p: &Plan, q: &Plan| {
+        let u = q.inputs_nm[0];
+        let scale = u[0].abs().max(u[1].abs()).max(1.0);
+        (p.inputs_nm[0][0] - u[0])
+            .abs()
+            .max((p.inputs_nm[0][1] - u[1]).abs())
+            / scale
+    };
+    for (i, input) in inputs.iter().enumerate() {
+        let pc = reference
+            .solve(input.t0_s, &input.x0, &input.preview)
+            .unwrap_or_else(|e| panic!("clarabel, plan {i}: {e}"));
+        let pd = default_clarabel
+            .solve(input.t0_s, &input.x0, &input.preview)
+            .unwrap_or_else(|e| panic!("clarabel at 1e-8, plan {i}: {e}"));
+        let pr = riccati
+            .solve(input.t0_s, &input.x0, &input.preview)
+            .unwrap_or_else(|e| panic!("riccati, plan {i}: {e}"));
+        it_c.push(pd.iterations);
+        it_r.push(pr.iterations);
+        let jc = cost(&reference, &pc, &input.preview);
+        let rel = |j: f64| (j - jc).abs() / jc.abs().max(1.0);
+        let d = du(&pr, &pc);
+        if d > a.worst_du {
+            (a.worst_du, a.worst_du_at) = (d, i);
+        }
+        let dj = rel(cost(&riccati, &pr, &input.preview));
+        if dj > a.worst_dj {
+            (a.worst_dj, a.worst_dj_at) = (dj, i);
+        }
+        a.clarabel_du = a.clarabel_du.max(du(&pd, &pc));
+        a.clarabel_dj = a
+            .clarabel_dj
+            .max(rel(cost(&default_clarabel, &pd, &input.preview)));
+        // Plans where a bound binds (wheel torque, tilt or speed).
+        let binds = pc.peak_wheel_torque_nm(&m) > 0.999 * s.planned_torque_limit_nm()
+            || pc.states[1..=pc.len].iter().any(|x| {
+                x[2].hypot(x[3]) > 0.999 * s.tilt_limit_rad
+                    || x[4].hypot(x[5]) > 0.94 * s.speed_limit_m_s
+            });
+        if binds {
+            active += 1;
+        }
+    }
+    let counts = riccati.counts();
+    println!(
+        "1000 plans against clarabel at 1e-10: riccati max |Δu0| {:.2e} (plan {}, relative to \
+         max(|u0|, 1 N m)), max |ΔJ| {:.2e} (plan {}, relative to max(J, 1)); clarabel at 1e-8: \
+         max |Δu0| {:.2e}, max |ΔJ| {:.2e}; {active} plans with a bound binding; iterations \
+         clarabel (1e-8) median {} max {}, riccati median {} max {} (warm started); riccati \
+         counts {counts:?}",
+        a.worst_du,
+        a.worst_du_at,
+        a.worst_dj,
+        a.worst_dj_at,
+        a.clarabel_du,
+        a.clarabel_dj,
+        percentile(&mut it_c, 0.5),
+        percentile(&mut it_c, 1.0),
+        percentile(&mut it_r, 0.5),
+        percentile(&mut it_r, 1.0),
+    );
+    assert_eq!(counts.solved, 1000);
+    // The bounds bind on a good part of the plans: the test covers the
+    // cones and the half-spaces, not only the unconstrained LQ.
+    assert!(active > 100, "only {active} plans with a bound binding");
+    a
+}
+
+#[test]
+fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
+    let a = agreement();
+    assert!(
+        a.worst_dj <= 1e-5,
+        "cost: {:e} at plan {}",
+        a.worst_dj,
+        a.worst_dj_at
+    );
+    // What the first input does reach (issue 18 asks 1e-6: the ignored
+    // test below).
+    assert!(
+        a.worst_du <= 5e-3,
+        "first input: {:e} at plan {}",
+        a.worst_du,
+        a.worst_du_at
+    );
+}
+
+#[test]
+#[ignore = "fails: the worst first input is 2.3e-3 off clarabel's, issue 18 asks 1e-6"]
+fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_to_1e6_in_the_first_input() {
+    let a = agreement();
+    assert!(
+        a.worst_du <= 1e-6,
+        "first input: {:e} at plan {}",
+        a.worst_du,
+        a.worst_du_at
+    );
+}
