@@ -274,7 +274,7 @@ mod tests {
         for (from, to, field) in [
             (
                 "horizon_steps = 50",
-                "horizon_steps = 65",
+                "horizon_steps = 129",
                 "mpc.horizon_steps",
             ),
             (

@@ -107,11 +107,19 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
     // 3.9 - 0.5 - 1 s of it must be there.
     assert!(last_s > 2.4, "recovered up to {last_s:.2} s of a 3.9 s run");
     let ticks = replay["records"].as_u64().unwrap();
-    // The first tick is at t = 0: ticks 0 to last_s * 200.
-    assert_eq!(
-        ticks as f64,
-        (last_s * 200.0).round() + 1.0,
-        "no tick missing: {replay}"
+    // No record lost from the chunks that were written: the ticks read are
+    // numbered 0, 1, 2, ... without a gap and all compared. (Deadlines the
+    // loaded machine skipped have no tick, so the count is at most one a
+    // period.)
+    assert_eq!(replay["gap"], Value::Null, "no tick missing: {replay}");
+    assert_eq!(replay["ticks_compared"], ticks, "{replay}");
+    assert!(
+        ticks as f64 <= (last_s * 200.0).round() + 1.0,
+        "more ticks than periods: {replay}"
+    );
+    assert!(
+        ticks as f64 >= 0.9 * last_s * 200.0,
+        "most periods have their tick: {replay}"
     );
     std::fs::remove_file(&log).ok();
 }

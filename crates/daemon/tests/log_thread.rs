@@ -101,6 +101,7 @@ fn every_record_reads_back_exactly_and_opens_as_json_with_schemas() {
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     let mut last_seq: BTreeMap<String, u32> = BTreeMap::new();
+    let mut loop_zero: Option<u64> = None;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
@@ -111,8 +112,14 @@ fn every_record_reads_back_exactly_and_opens_as_json_with_schemas() {
         let v: Value = serde_json::from_slice(&m.data).unwrap();
         let tick = v["tick"].as_u64().unwrap();
         let rec = &recs[tick as usize];
-        assert_eq!(m.log_time, rec.t_ns, "{topic}");
-        assert_eq!(m.publish_time, rec.t_ns, "{topic}");
+        // A wall-clock log: UTC log times, spaced as the ticks.
+        let zero = *loop_zero.get_or_insert(m.log_time - rec.t_ns);
+        assert!(
+            zero > 1_600_000_000_000_000_000,
+            "{topic}: {zero} is no UTC time"
+        );
+        assert_eq!(m.log_time, zero + rec.t_ns, "{topic}");
+        assert_eq!(m.publish_time, m.log_time, "{topic}");
         assert_eq!(m.sequence, tick as u32, "{topic}");
         assert_eq!(
             v["timestamp"]["sec"].as_u64().unwrap(),

@@ -819,7 +819,20 @@ impl TickParts {
         log_time_ns: u64,
         f: &Fields<'_>,
     ) -> Result<(), DecodeError> {
-        self.t_ns = log_time_ns;
+        // The tick's time on the loop's clock (the log time is UTC on a
+        // wall-clock run).
+        let _ = log_time_ns;
+        let ts = f.get("timestamp")?;
+        let part = |k: &str| {
+            ts.get(k)
+                .and_then(Value::as_u64)
+                .ok_or_else(|| f.err(format!("`timestamp.{k}` is not an integer")))
+        };
+        let (sec, nsec) = (part("sec")?, part("nsec")?);
+        self.t_ns = sec
+            .checked_mul(1_000_000_000)
+            .and_then(|s| s.checked_add(nsec))
+            .ok_or_else(|| f.err("`timestamp` overflows".into()))?;
         match index {
             0 => {
                 let mut frame = SensorFrame {

@@ -166,6 +166,26 @@ impl LogFile {
         &self.header
     }
 
+    /// UTC at the loop's zero \[ns since 1970\] of a wall-clock log: its
+    /// first message's log time less the tick's time in it (none for a
+    /// simulated run, or a log without messages).
+    pub fn loop_zero_utc_ns(&self) -> Option<u64> {
+        if self.header.clock != super::header::LogClock::Wall {
+            return None;
+        }
+        let m = mcap::MessageStream::new_with_options(
+            &self.bytes,
+            mcap::read::Options::IgnoreEndMagic.into(),
+        )
+        .ok()?
+        .next()?
+        .ok()?;
+        let v: serde_json::Value = serde_json::from_slice(&m.data).ok()?;
+        let ts = v.get("timestamp")?;
+        let t_ns = ts.get("sec")?.as_u64()? * 1_000_000_000 + ts.get("nsec")?.as_u64()?;
+        m.log_time.checked_sub(t_ns)
+    }
+
     /// Calls `on_record` with every tick's record, in the file's order,
     /// from the complete chunks; stops at the first record that does not
     /// read (a cut file) and says how far it got.
@@ -333,6 +353,9 @@ pub enum RecoverError {
 /// `dropped` is the last record's `log_dropped`.
 pub fn write_recovered(log: &LogFile, out: &Path) -> Result<Recovery, RecoverError> {
     let mut writer = super::LogWriter::create(out, log.header(), false)?;
+    if let Some(zero) = log.loop_zero_utc_ns() {
+        writer.set_loop_zero_utc_ns(zero);
+    }
     let mut error = None;
     let mut dropped = 0;
     let recovery = log.for_each_record(|r| {

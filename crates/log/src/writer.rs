@@ -2,7 +2,7 @@
 //! [`super::messages`], zstd chunks ended on [`LogWriter::flush`].
 
 use super::LogError;
-use super::header::{HEADER_METADATA, LogHeader, STATS_METADATA};
+use super::header::{HEADER_METADATA, LogClock, LogHeader, STATS_METADATA};
 use super::messages::{TOPICS, Xyz, encode, schemas};
 use crate::json_schema::{MESSAGE_ENCODING, SCHEMA_ENCODING};
 use bbr_robot::loop_record::LoopRecord;
@@ -46,6 +46,11 @@ pub struct LogWriter {
     stats: WriterStats,
     buf: Vec<u8>,
     gyro: Vec<Xyz>,
+    /// Whether the run is on the machine's clock (its log times are UTC).
+    wall_clock: bool,
+    /// UTC at the loop's zero \[ns since 1970\], fixed at the first record
+    /// of a wall-clock run.
+    loop_zero_utc_ns: Option<u64>,
 }
 
 impl std::fmt::Debug for LogWriter {
@@ -125,6 +130,8 @@ impl LogWriter {
             stats: WriterStats::default(),
             buf: Vec::with_capacity(4096),
             gyro: Vec::with_capacity(bbr_robot::frame::MAX_GYRO_SAMPLES),
+            wall_clock: header.clock == LogClock::Wall,
+            loop_zero_utc_ns: None,
         })
     }
 
@@ -133,9 +140,23 @@ impl LogWriter {
         &self.path
     }
 
-    /// Writes one record's messages at its `t_ns` (log and publish time
-    /// \[ns\]; sequence: the tick, modulo 2³²).
+    /// Writes one record's messages (sequence: the tick, modulo 2³²). The
+    /// log and publish time is the tick's time: on a wall-clock run in UTC
+    /// \[ns since 1970\] (the loop's zero taken at the first record, so the
+    /// ticks keep their spacing), on a simulated run the loop's `t_ns`; the
+    /// messages' `timestamp` is the loop's time either way.
     pub fn write(&mut self, rec: &LoopRecord) -> Result<(), LogError> {
+        let log_time = if self.wall_clock {
+            let zero = *self.loop_zero_utc_ns.get_or_insert_with(|| {
+                let now = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+                now.saturating_sub(rec.t_ns)
+            });
+            zero.saturating_add(rec.t_ns)
+        } else {
+            rec.t_ns
+        };
         let path = &self.path;
         let writer = &mut self.writer;
         let channels = &self.channels;
@@ -148,8 +169,8 @@ impl LogWriter {
                 let header = MessageHeader {
                     channel_id: channels[index],
                     sequence: rec.tick as u32,
-                    log_time: rec.t_ns,
-                    publish_time: rec.t_ns,
+                    log_time,
+                    publish_time: log_time,
                 };
                 writer
                     .write_to_known_channel(&header, data)
@@ -167,6 +188,12 @@ impl LogWriter {
         )?;
         self.stats.records += 1;
         Ok(())
+    }
+
+    /// Stamps a wall-clock log's ticks from `zero` \[UTC ns at the loop's
+    /// zero\] (a recovered copy keeps the original's log times).
+    pub fn set_loop_zero_utc_ns(&mut self, zero: u64) {
+        self.loop_zero_utc_ns = Some(zero);
     }
 
     /// Ends the current chunk and hands the bytes to the OS (and to the
@@ -218,6 +245,9 @@ impl LogWriter {
             .collect();
         m.insert("records".into(), stats.records.to_string());
         m.insert("dropped".into(), dropped.to_string());
+        if let Some(zero) = self.loop_zero_utc_ns {
+            m.insert("loop_zero_utc_ns".into(), zero.to_string());
+        }
         let write_err = |source| LogError::Write {
             path: self.path.clone(),
             source,

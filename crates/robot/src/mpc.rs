@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MpcConfig {
-    /// Steps in the horizon (at most 64).
+    /// Steps in the horizon (at most 128).
     pub horizon_steps: usize,
     /// The planner's model step \[s\].
     pub step_s: f64,
@@ -57,8 +57,12 @@ pub struct MpcConfig {
     pub max_plan_age_s: f64,
     /// The solver's iteration limit per plan.
     pub max_iterations: u32,
-    /// The solver's time limit per plan \[s\].
+    /// The solver's time limit per plan \[s\] (clarabel only: the
+    /// Riccati solver is bounded by its iteration limit).
     pub time_limit_s: f64,
+    /// The QP solver: `clarabel` (default) or `riccati` (bbr's own,
+    /// allocation-free; issue 18, not yet as exact as clarabel).
+    pub solver: bbr_core::mpc::MpcSolverKind,
 }
 
 impl Default for MpcConfig {
@@ -82,6 +86,7 @@ impl Default for MpcConfig {
             max_plan_age_s: 0.2,
             max_iterations: s.max_iterations,
             time_limit_s: s.time_limit_s,
+            solver: s.solver,
         }
     }
 }
@@ -153,6 +158,7 @@ impl MpcConfig {
             torque_margin_nm: self.torque_margin_nm,
             max_iterations: self.max_iterations,
             time_limit_s: self.time_limit_s,
+            solver: self.solver,
             ..MpcSettings::default()
         };
         s.validate()?;
