@@ -7,12 +7,12 @@
 //! - [`ImuSource`], [`MotorFeedbackSource`], [`MotorSink`] (and
 //!   [`LinkMonitor`] for health) are what the loop uses: they never block,
 //!   lock or allocate. [`ImuLink`] and [`MotorLink`] implement them.
-//! - [`protocol`]: the frames (IMU sample, motor command, motor feedback,
-//!   heartbeat), encoded by hand, little-endian, fixed sizes, CRC-16/
-//!   CCITT-FALSE, COBS-framed ([`cobs_frame`]); `docs/protocol.md` is the
-//!   reference, with test vectors.
-//! - [`decoder::Decoder`]: bytes in, checked frames out, resynchronizing at
-//!   the next delimiter after garbage.
+//! - [`protocol`] (the `bbr-frame` crate, re-exported): the frames (IMU
+//!   sample, motor command, motor feedback, heartbeat), encoded by hand,
+//!   little-endian, fixed sizes, CRC-16/CCITT-FALSE, COBS-framed
+//!   ([`cobs_frame`]), and [`decoder::Decoder`]: bytes in, checked frames
+//!   out, resynchronizing at the next delimiter after garbage. `no_std`, with
+//!   a C twin for the boards; `docs/protocol.md` is the reference.
 //! - [`link`]: counters (ok, dropped by cause, out of sequence, missed,
 //!   late, …), the silence timeout and the port-lost fault.
 //! - [`serial`]: one thread per link (a current-thread tokio runtime with
@@ -20,24 +20,33 @@
 //!   (`tracing`). [`odrive`]: the ODrive ASCII backend behind [`MotorLink`].
 //! - [`config`]: serde settings (`deny_unknown_fields`, units in names).
 //!
-//! Belongs here: wire formats, serial ports, link-health counters, and the
+//! Belongs here: serial ports, link-health counters, and the
 //! lock-free hand-over of samples to the 200 Hz loop.
-//! Does not belong here: any control law, estimator or model (those live in
+//! Does not belong here: the bytes of the frames (`bbr-frame`), any control
+//! law, estimator or model (those live in
 //! `bbr-core` and `bbr-plant`); this crate moves data, it does not decide.
 //! It knows no control law: a torque command goes out as it came in.
 
-pub mod cobs_frame;
 pub mod config;
-pub mod decoder;
 pub mod error;
 pub mod link;
 pub mod motors;
 pub mod odrive;
 pub mod odrive_peer;
-pub mod protocol;
 pub mod serial;
 pub mod spsc;
 pub mod traits;
+
+/// The wire protocol (frames, payloads, CRC): `bbr-frame`, re-exported so
+/// that `bbr_io::protocol::…` paths keep working.
+pub use bbr_frame as protocol;
+/// COBS and the stream accumulator, from `bbr-frame`.
+pub mod cobs_frame {
+    pub use bbr_frame::accumulator::{Cut, FrameAccumulator};
+    pub use bbr_frame::cobs::{CobsError, DELIMITER, decode, encode, max_encoded_len};
+}
+/// The streaming decoder, from `bbr-frame`.
+pub use bbr_frame::decoder;
 
 pub use config::{
     ImuConfig, IoConfig, MotorBoardConfig, MotorsConfig, OdriveAxisConfig, OdriveConfig,

@@ -1,6 +1,5 @@
-//! COBS framing (Consistent Overhead Byte Stuffing, Cheshire & Baker 1999)
-//! with 0x00 as the frame delimiter, and the accumulator that cuts a byte
-//! stream into frames and resynchronizes at the next delimiter.
+//! COBS (Consistent Overhead Byte Stuffing, Cheshire & Baker 1999) with
+//! 0x00 as the frame delimiter: encode and decode one block.
 //!
 //! COBS replaces every 0x00 of a frame's body by a pointer to the next one,
 //! so that 0x00 never occurs inside an encoded frame and can mark its end.
@@ -8,10 +7,10 @@
 //! this protocol (at most 50 bytes) always grow by exactly one byte.
 //!
 //! Written here rather than taken from the `cobs` crate, whose current
-//! version needs a newer Rust than the workspace's 1.85; the streaming
-//! accumulator is what the decoder needs, and is small.
+//! version needs a newer Rust than the workspace's 1.85 (and so that the C
+//! twin in `c/bbr_frame.c` can follow it line for line).
 
-use thiserror::Error;
+use core::fmt;
 
 /// The frame delimiter.
 pub const DELIMITER: u8 = 0x00;
@@ -22,17 +21,15 @@ pub const fn max_encoded_len(len: usize) -> usize {
 }
 
 /// Why a COBS block could not be decoded.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CobsError {
     /// A 0x00 inside an encoded frame (cannot happen after a delimiter split,
     /// but `decode` may be called on any slice).
-    #[error("COBS: byte {at} is 0x00 inside a frame")]
     ZeroByte {
         /// Index of the byte in the encoded frame.
         at: usize,
     },
     /// A code byte points past the end of the frame.
-    #[error("COBS: code byte {at} (0x{code:02x}) points past the end of the {len}-byte frame")]
     Truncated {
         /// Index of the code byte.
         at: usize,
@@ -42,13 +39,11 @@ pub enum CobsError {
         len: usize,
     },
     /// The decoded body does not fit the output buffer.
-    #[error("COBS: decoded frame longer than {capacity} bytes")]
     TooLong {
         /// Size of the output buffer.
         capacity: usize,
     },
     /// The output buffer is smaller than [`max_encoded_len`] of the input.
-    #[error("COBS: output buffer of {capacity} bytes too small for {needed}")]
     BufferTooSmall {
         /// Size of the output buffer.
         capacity: usize,
@@ -56,6 +51,27 @@ pub enum CobsError {
         needed: usize,
     },
 }
+
+impl fmt::Display for CobsError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::ZeroByte { at } => write!(f, "COBS: byte {at} is 0x00 inside a frame"),
+            Self::Truncated { at, code, len } => write!(
+                f,
+                "COBS: code byte {at} (0x{code:02x}) points past the end of the {len}-byte frame"
+            ),
+            Self::TooLong { capacity } => {
+                write!(f, "COBS: decoded frame longer than {capacity} bytes")
+            }
+            Self::BufferTooSmall { capacity, needed } => write!(
+                f,
+                "COBS: output buffer of {capacity} bytes too small for {needed}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for CobsError {}
 
 /// Encodes `src` into `dst` (no delimiter added); returns the encoded length.
 ///
@@ -134,92 +150,17 @@ pub fn decode(src: &[u8], dst: &mut [u8]) -> Result<usize, CobsError> {
     Ok(out)
 }
 
-/// What the accumulator found at a delimiter.
-#[derive(Debug, PartialEq, Eq)]
-pub enum Cut<'a> {
-    /// The encoded bytes of one frame (non-empty, delimiter stripped).
-    Frame(&'a [u8]),
-    /// More than the accumulator's capacity arrived without a delimiter:
-    /// the bytes were discarded up to this delimiter.
-    Overflow {
-        /// How many bytes were discarded.
-        len: usize,
-    },
-}
-
-/// Cuts a byte stream into encoded frames at each 0x00, in a fixed buffer
-/// of `N` bytes (no allocation).
-///
-/// Resynchronization: whatever happens inside a frame (a corrupted byte, a
-/// lost byte, garbage), the accumulator starts afresh after the next 0x00.
-/// Empty frames (two delimiters in a row) are skipped silently, so that a
-/// sender may put a delimiter before each frame as well as after it.
-#[derive(Debug, Clone)]
-pub struct FrameAccumulator<const N: usize> {
-    buf: [u8; N],
-    len: usize,
-    overflow: usize,
-}
-
-impl<const N: usize> Default for FrameAccumulator<N> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<const N: usize> FrameAccumulator<N> {
-    /// An empty accumulator.
-    pub const fn new() -> Self {
-        Self {
-            buf: [0; N],
-            len: 0,
-            overflow: 0,
-        }
-    }
-
-    /// Forgets any partial frame (after a port was reopened, say).
-    pub fn reset(&mut self) {
-        self.len = 0;
-        self.overflow = 0;
-    }
-
-    /// Takes one byte; at a delimiter, returns what ended there.
-    pub fn push(&mut self, byte: u8) -> Option<Cut<'_>> {
-        if byte == DELIMITER {
-            let len = self.len;
-            let overflow = self.overflow;
-            self.len = 0;
-            self.overflow = 0;
-            if overflow > 0 {
-                return Some(Cut::Overflow { len: overflow });
-            }
-            if len == 0 {
-                return None;
-            }
-            return Some(Cut::Frame(&self.buf[..len]));
-        }
-        if self.overflow > 0 {
-            self.overflow += 1;
-        } else if self.len < N {
-            self.buf[self.len] = byte;
-            self.len += 1;
-        } else {
-            self.overflow = self.len + 1;
-            self.len = 0;
-        }
-        None
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// Encodes and decodes `body` (at most 700 bytes) in fixed buffers.
     fn round_trip(body: &[u8]) {
-        let mut enc = vec![0u8; max_encoded_len(body.len())];
+        let mut enc = [0u8; 704];
         let n = encode(body, &mut enc).unwrap();
+        assert!(n <= max_encoded_len(body.len()));
         assert!(!enc[..n].contains(&0), "{body:?} -> {:?}", &enc[..n]);
-        let mut dec = vec![0u8; body.len()];
+        let mut dec = [0u8; 700];
         let m = decode(&enc[..n], &mut dec).unwrap();
         assert_eq!(&dec[..m], body);
     }
@@ -247,26 +188,14 @@ mod tests {
     #[test]
     fn long_blocks() {
         for len in [253, 254, 255, 508, 600] {
-            let body: Vec<u8> = (0..len).map(|i| (i % 255 + 1) as u8).collect();
-            round_trip(&body);
-            let mut with_zeros = body.clone();
-            with_zeros[len / 2] = 0;
-            round_trip(&with_zeros);
+            let mut body = [0u8; 600];
+            for (i, b) in body.iter_mut().enumerate() {
+                *b = (i % 255 + 1) as u8;
+            }
+            round_trip(&body[..len]);
+            body[len / 2] = 0;
+            round_trip(&body[..len]);
         }
-    }
-
-    #[test]
-    fn accumulator_resyncs_after_overflow() {
-        let mut acc = FrameAccumulator::<4>::new();
-        for b in [1, 2, 3, 4, 5, 6] {
-            assert_eq!(acc.push(b), None);
-        }
-        assert_eq!(acc.push(0), Some(Cut::Overflow { len: 6 }));
-        assert_eq!(acc.push(0), None);
-        for b in [7, 8] {
-            assert_eq!(acc.push(b), None);
-        }
-        assert_eq!(acc.push(0), Some(Cut::Frame(&[7, 8])));
     }
 
     #[test]
@@ -279,6 +208,23 @@ mod tests {
                 code: 5,
                 len: 3
             })
+        );
+    }
+
+    #[test]
+    fn small_buffers_are_errors() {
+        let mut enc = [0u8; 4];
+        assert_eq!(
+            encode(&[1, 2, 3, 4], &mut enc),
+            Err(CobsError::BufferTooSmall {
+                capacity: 4,
+                needed: 5
+            })
+        );
+        let mut dec = [0u8; 2];
+        assert_eq!(
+            decode(&[0x04, 1, 2, 3], &mut dec),
+            Err(CobsError::TooLong { capacity: 2 })
         );
     }
 }

@@ -3,92 +3,15 @@
 //! makes the decoder panic and that frames embedded in garbage are all
 //! recovered, in order.
 
-use bbr_io::cobs_frame;
-use bbr_io::protocol::{
-    CRC16, CommandMode, Frame, FrameError, FrameKind, Heartbeat, ImuSample, MAX_BODY_LEN,
-    MAX_WIRE_LEN, MotorCommand, MotorFeedback, Payload,
+use bbr_frame::cobs;
+use bbr_frame::{
+    CommandMode, DecodeStats, Decoder, Frame, FrameError, FrameKind, Heartbeat, ImuSample,
+    MAX_BODY_LEN, MAX_WIRE_LEN, MotorCommand, MotorFeedback, Payload, crc16,
 };
-use bbr_io::{DecodeStats, Decoder};
 use proptest::prelude::*;
 
-fn hex(s: &str) -> Vec<u8> {
-    s.split_whitespace()
-        .map(|b| u8::from_str_radix(b, 16).unwrap())
-        .collect()
-}
-
-/// The four vectors of docs/protocol.md: frame, body (hex), wire (hex).
-fn vectors() -> Vec<(Frame, Vec<u8>, Vec<u8>)> {
-    vec![
-        (
-            Frame {
-                seq: 7,
-                device_time_us: 1_000_000,
-                payload: Payload::ImuSample(ImuSample {
-                    gyro_rad_s: [0.5, -0.25, 0.0],
-                    accel_m_s2: [0.0, 0.0, 9.8125],
-                    temperature_c: 25.5,
-                    averaged: 4,
-                }),
-            },
-            hex(
-                "01 01 07 00 40 42 0f 00 00 00 00 3f 00 00 80 be 00 00 00 00 \
-                 00 00 00 00 00 00 00 00 00 00 1d 41 00 00 cc 41 04 00 36 69",
-            ),
-            hex(
-                "00 04 01 01 07 04 40 42 0f 01 01 01 02 3f 01 03 80 be 01 01 \
-                 01 01 01 01 01 01 01 01 01 01 01 03 1d 41 01 04 cc 41 04 03 36 69 00",
-            ),
-        ),
-        (
-            Frame {
-                seq: 42,
-                device_time_us: 2_000_000,
-                payload: Payload::MotorCommand(MotorCommand {
-                    mode: CommandMode::Torque,
-                    enable: 0b111,
-                    setpoint: [0.5, -1.0, 0.125],
-                }),
-            },
-            hex("01 02 2a 00 80 84 1e 00 01 07 00 00 00 3f 00 00 80 bf 00 00 00 3e 36 7a"),
-            hex("00 04 01 02 2a 04 80 84 1e 03 01 07 01 01 02 3f 01 03 80 bf 01 01 04 3e 36 7a 00"),
-        ),
-        (
-            Frame {
-                seq: 43,
-                device_time_us: 2_000_500,
-                payload: Payload::MotorFeedback(MotorFeedback {
-                    encoder_counts: [1000, -1, 0],
-                    velocity_rad_s: [1.5, -2.0, 0.0],
-                    current_a: [0.75, 0.0, -0.5],
-                    faults: 0x0000_0100,
-                }),
-            },
-            hex(
-                "01 03 2b 00 74 86 1e 00 e8 03 00 00 ff ff ff ff 00 00 00 00 \
-                 00 00 c0 3f 00 00 00 c0 00 00 00 00 00 00 40 3f 00 00 00 00 \
-                 00 00 00 bf 00 01 00 00 a1 a9",
-            ),
-            hex(
-                "00 04 01 03 2b 04 74 86 1e 03 e8 03 01 05 ff ff ff ff 01 01 \
-                 01 01 01 03 c0 3f 01 01 02 c0 01 01 01 01 01 03 40 3f 01 01 \
-                 01 01 01 01 02 bf 02 01 01 03 a1 a9 00",
-            ),
-        ),
-        (
-            Frame {
-                seq: 65535,
-                device_time_us: u32::MAX,
-                payload: Payload::Heartbeat(Heartbeat {
-                    status: 0,
-                    rx_dropped: 3,
-                }),
-            },
-            hex("01 04 ff ff ff ff ff ff 00 00 03 00 8f 5d"),
-            hex("00 09 01 04 ff ff ff ff ff ff 01 02 03 03 8f 5d 00"),
-        ),
-    ]
-}
+mod common;
+use common::{documented_vectors, vectors};
 
 fn body_of(frame: &Frame) -> Vec<u8> {
     let mut body = [0u8; MAX_BODY_LEN];
@@ -122,6 +45,13 @@ fn every_frame_matches_its_documented_vector() {
             FrameKind::Heartbeat
         ]
     );
+    // The vectors here are those written in docs/protocol.md.
+    let documented = documented_vectors();
+    assert_eq!(documented.len(), 4);
+    for ((_, body, wire), (doc_body, doc_wire)) in vectors().iter().zip(&documented) {
+        assert_eq!(body, doc_body);
+        assert_eq!(wire, doc_wire);
+    }
     for (frame, body, wire) in vectors() {
         assert_eq!(body_of(&frame), body, "{:?} body", frame.kind());
         assert_eq!(body.len(), frame.kind().body_len());
@@ -134,7 +64,7 @@ fn every_frame_matches_its_documented_vector() {
         let n = body.len();
         assert_eq!(
             u16::from_le_bytes([body[n - 2], body[n - 1]]),
-            CRC16.checksum(&body[..n - 2])
+            crc16(&body[..n - 2])
         );
     }
 }
@@ -164,14 +94,14 @@ fn tampered(body: &[u8], at: usize, value: u8) -> Vec<u8> {
     let mut b = body.to_vec();
     b[at] = value;
     let n = b.len();
-    let crc = CRC16.checksum(&b[..n - 2]).to_le_bytes();
+    let crc = crc16(&b[..n - 2]).to_le_bytes();
     b[n - 2..].copy_from_slice(&crc);
     on_wire(&b)
 }
 
 fn on_wire(body: &[u8]) -> Vec<u8> {
-    let mut enc = vec![0u8; cobs_frame::max_encoded_len(body.len())];
-    let n = cobs_frame::encode(body, &mut enc).unwrap();
+    let mut enc = vec![0u8; cobs::max_encoded_len(body.len())];
+    let n = cobs::encode(body, &mut enc).unwrap();
     let mut w = vec![0];
     w.extend_from_slice(&enc[..n]);
     w.push(0);

@@ -8,7 +8,7 @@
 //! A board sends one at least every 100 ms even when it has nothing else to
 //! send; the host sends one to the motor board at its `heartbeat_ms`.
 
-use super::{Reader, Writer};
+use crate::wire::{Reader, Writer};
 
 /// Liveness and status of the sender.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

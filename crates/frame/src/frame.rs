@@ -1,5 +1,5 @@
-//! The wire protocol of the IMU board and the motor board (`docs/protocol.md`
-//! is the reference, with byte-level test vectors).
+//! The frame: header, payload, CRC, and its encoding on the wire
+//! (`docs/protocol.md` is the reference, with byte-level test vectors).
 //!
 //! A frame's body is a header, a payload of fixed size per kind and a CRC:
 //!
@@ -17,16 +17,11 @@
 //! decoding are written out byte by byte (no serde format whose bytes could
 //! change between crate versions) and allocate nothing.
 
-pub mod heartbeat;
-pub mod imu;
-pub mod motor;
-
-pub use heartbeat::Heartbeat;
-pub use imu::ImuSample;
-pub use motor::{CommandMode, MotorCommand, MotorFeedback};
-
-use crate::cobs_frame;
-use thiserror::Error;
+use crate::cobs;
+use crate::crc::crc16;
+use crate::error::FrameError;
+use crate::wire::{Reader, Writer};
+use crate::{Heartbeat, ImuSample, MotorCommand, MotorFeedback};
 
 /// The protocol version this crate speaks; a frame of another is dropped.
 pub const PROTOCOL_VERSION: u8 = 1;
@@ -39,14 +34,9 @@ pub const MAX_PAYLOAD_LEN: usize = MotorFeedback::LEN;
 /// The largest body: header, payload and CRC, before COBS.
 pub const MAX_BODY_LEN: usize = HEADER_LEN + MAX_PAYLOAD_LEN + CRC_LEN;
 /// The largest COBS-encoded body (without delimiters).
-pub const MAX_ENCODED_LEN: usize = cobs_frame::max_encoded_len(MAX_BODY_LEN);
+pub const MAX_ENCODED_LEN: usize = cobs::max_encoded_len(MAX_BODY_LEN);
 /// The largest frame on the wire: 0x00, the encoded body, 0x00.
 pub const MAX_WIRE_LEN: usize = MAX_ENCODED_LEN + 2;
-
-/// CRC-16/CCITT-FALSE: polynomial 0x1021, initial value 0xFFFF, no
-/// reflection, no final XOR (check value of "123456789": 0x29B1). The `crc`
-/// crate names it CRC-16/IBM-3740.
-pub const CRC16: crc::Crc<u16> = crc::Crc::<u16>::new(&crc::CRC_16_IBM_3740);
 
 /// The kinds of frame, by their byte at offset 1.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -136,68 +126,6 @@ pub struct Frame {
     pub payload: Payload,
 }
 
-/// Why a frame was dropped. Each names the byte or field at fault.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
-pub enum FrameError {
-    /// The COBS layer is broken.
-    #[error(transparent)]
-    Cobs(#[from] cobs_frame::CobsError),
-    /// More bytes than the largest frame arrived before a delimiter.
-    #[error("{len} bytes without a delimiter (a frame has at most {max})", max = MAX_ENCODED_LEN)]
-    TooLong {
-        /// Bytes discarded.
-        len: usize,
-    },
-    /// Shorter than a header and a CRC.
-    #[error("frame of {len} bytes is shorter than header and CRC ({min})", min = HEADER_LEN + CRC_LEN)]
-    TooShort {
-        /// Decoded length.
-        len: usize,
-    },
-    /// The CRC (last two bytes) does not match the body.
-    #[error("CRC mismatch: frame says 0x{received:04x}, body gives 0x{computed:04x}")]
-    Crc {
-        /// The CRC in the frame.
-        received: u16,
-        /// The CRC of the body.
-        computed: u16,
-    },
-    /// Byte 0 is not [`PROTOCOL_VERSION`].
-    #[error("protocol version {found} (byte 0), this host speaks {PROTOCOL_VERSION}")]
-    Version {
-        /// Byte 0.
-        found: u8,
-    },
-    /// Byte 1 is not a known kind.
-    #[error("unknown frame kind 0x{found:02x} (byte 1)")]
-    UnknownKind {
-        /// Byte 1.
-        found: u8,
-    },
-    /// The length does not fit the kind.
-    #[error("{kind} frame of {found} bytes, expected {expected}", kind = kind.name())]
-    Length {
-        /// The frame's kind.
-        kind: FrameKind,
-        /// The body length for that kind.
-        expected: usize,
-        /// The decoded length.
-        found: usize,
-    },
-    /// A field holds a value the protocol does not allow.
-    #[error("{kind} field `{field}` (byte {offset}) holds 0x{value:02x}", kind = kind.name())]
-    Field {
-        /// The frame's kind.
-        kind: FrameKind,
-        /// The field's name.
-        field: &'static str,
-        /// The byte's offset in the body.
-        offset: usize,
-        /// Its value.
-        value: u8,
-    },
-}
-
 impl Frame {
     /// The frame's kind.
     pub const fn kind(&self) -> FrameKind {
@@ -220,7 +148,7 @@ impl Frame {
         }
         let end = w.pos;
         debug_assert_eq!(end, HEADER_LEN + kind.payload_len());
-        let crc = CRC16.checksum(&out[..end]);
+        let crc = crc16(&out[..end]);
         out[end..end + CRC_LEN].copy_from_slice(&crc.to_le_bytes());
         end + CRC_LEN
     }
@@ -230,10 +158,10 @@ impl Frame {
     pub fn encode(&self, out: &mut [u8; MAX_WIRE_LEN]) -> usize {
         let mut body = [0u8; MAX_BODY_LEN];
         let n = self.encode_body(&mut body);
-        out[0] = cobs_frame::DELIMITER;
+        out[0] = cobs::DELIMITER;
         // The buffer is sized for the largest body: encoding cannot fail.
-        let m = cobs_frame::encode(&body[..n], &mut out[1..MAX_WIRE_LEN - 1]).unwrap_or(0);
-        out[1 + m] = cobs_frame::DELIMITER;
+        let m = cobs::encode(&body[..n], &mut out[1..MAX_WIRE_LEN - 1]).unwrap_or(0);
+        out[1 + m] = cobs::DELIMITER;
         m + 2
     }
 
@@ -249,7 +177,7 @@ impl Frame {
         }
         let (data, crc) = body.split_at(len - CRC_LEN);
         let received = u16::from_le_bytes([crc[0], crc[1]]);
-        let computed = CRC16.checksum(data);
+        let computed = crc16(data);
         if received != computed {
             return Err(FrameError::Crc { received, computed });
         }
@@ -283,96 +211,9 @@ impl Frame {
     }
 }
 
-/// Little-endian writer into a buffer the caller sized (panics past its end:
-/// only used with the fixed sizes above).
-pub(crate) struct Writer<'a> {
-    buf: &'a mut [u8],
-    pos: usize,
-}
-
-impl<'a> Writer<'a> {
-    fn new(buf: &'a mut [u8]) -> Self {
-        Self { buf, pos: 0 }
-    }
-
-    fn bytes<const K: usize>(&mut self, b: [u8; K]) {
-        self.buf[self.pos..self.pos + K].copy_from_slice(&b);
-        self.pos += K;
-    }
-
-    pub(crate) fn u8(&mut self, v: u8) {
-        self.bytes([v]);
-    }
-    pub(crate) fn u16(&mut self, v: u16) {
-        self.bytes(v.to_le_bytes());
-    }
-    pub(crate) fn u32(&mut self, v: u32) {
-        self.bytes(v.to_le_bytes());
-    }
-    pub(crate) fn i32(&mut self, v: i32) {
-        self.bytes(v.to_le_bytes());
-    }
-    pub(crate) fn f32(&mut self, v: f32) {
-        self.bytes(v.to_le_bytes());
-    }
-    pub(crate) fn f32x3(&mut self, v: [f32; 3]) {
-        v.into_iter().for_each(|x| self.f32(x));
-    }
-}
-
-/// Little-endian reader over a body whose length was checked against its
-/// kind (so reads never run past the end).
-pub(crate) struct Reader<'a> {
-    buf: &'a [u8],
-    pub(crate) pos: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn new(buf: &'a [u8]) -> Self {
-        Self { buf, pos: 0 }
-    }
-
-    fn skip(&mut self, n: usize) {
-        self.pos += n;
-    }
-
-    fn bytes<const K: usize>(&mut self) -> [u8; K] {
-        let mut b = [0u8; K];
-        if let Some(src) = self.buf.get(self.pos..self.pos + K) {
-            b.copy_from_slice(src);
-        }
-        self.pos += K;
-        b
-    }
-
-    pub(crate) fn u8(&mut self) -> u8 {
-        self.bytes::<1>()[0]
-    }
-    pub(crate) fn u16(&mut self) -> u16 {
-        u16::from_le_bytes(self.bytes())
-    }
-    pub(crate) fn u32(&mut self) -> u32 {
-        u32::from_le_bytes(self.bytes())
-    }
-    pub(crate) fn i32(&mut self) -> i32 {
-        i32::from_le_bytes(self.bytes())
-    }
-    pub(crate) fn f32(&mut self) -> f32 {
-        f32::from_le_bytes(self.bytes())
-    }
-    pub(crate) fn f32x3(&mut self) -> [f32; 3] {
-        [self.f32(), self.f32(), self.f32()]
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn crc_check_value() {
-        assert_eq!(CRC16.checksum(b"123456789"), 0x29B1);
-    }
 
     #[test]
     fn sizes() {
@@ -380,6 +221,19 @@ mod tests {
         assert_eq!(FrameKind::MotorCommand.body_len(), 24);
         assert_eq!(FrameKind::MotorFeedback.body_len(), 50);
         assert_eq!(FrameKind::Heartbeat.body_len(), 14);
+        assert_eq!(MAX_BODY_LEN, 50);
+        assert_eq!(MAX_ENCODED_LEN, 51);
         assert_eq!(MAX_WIRE_LEN, 53);
+    }
+
+    #[test]
+    fn kind_bytes_round_trip() {
+        for byte in 0..=255u8 {
+            if let Some(kind) = FrameKind::from_byte(byte) {
+                assert_eq!(kind as u8, byte);
+            }
+        }
+        assert_eq!(FrameKind::from_byte(0), None);
+        assert_eq!(FrameKind::from_byte(5), None);
     }
 }

@@ -2,8 +2,10 @@
 //! what was dropped and why. Fixed buffers, no allocation, never panics
 //! (a proptest and the `decode` fuzz target check that).
 
-use crate::cobs_frame::{self, Cut, FrameAccumulator};
-use crate::protocol::{Frame, FrameError, MAX_BODY_LEN, MAX_ENCODED_LEN};
+use crate::accumulator::{Cut, FrameAccumulator};
+use crate::cobs::{self, CobsError};
+use crate::error::FrameError;
+use crate::frame::{Frame, MAX_BODY_LEN, MAX_ENCODED_LEN};
 
 /// Counts of the decoder's outcomes since it was made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -80,9 +82,9 @@ impl Decoder {
             Cut::Overflow { len } => Err(FrameError::TooLong { len }),
             Cut::Frame(encoded) => {
                 let mut body = [0u8; MAX_BODY_LEN];
-                match cobs_frame::decode(encoded, &mut body) {
+                match cobs::decode(encoded, &mut body) {
                     Ok(n) => Frame::decode_body(&body[..n]),
-                    Err(cobs_frame::CobsError::TooLong { .. }) => {
+                    Err(CobsError::TooLong { .. }) => {
                         Err(FrameError::TooLong { len: encoded.len() })
                     }
                     Err(e) => Err(FrameError::Cobs(e)),

@@ -7,7 +7,7 @@
 //! | 32 | 4 | temperature, f32, °C |
 //! | 36 | 2 | averaged, u16: raw samples averaged into this one (≥ 1) |
 
-use super::{Reader, Writer};
+use crate::wire::{Reader, Writer};
 
 /// One IMU sample as the board sends it (values are not range-checked:
 /// a NaN from the board reaches the caller as NaN).

@@ -18,7 +18,9 @@
 //! | 32 | 12 | measured currents, f32, A |
 //! | 44 | 4 | faults, u32: bits 8i..8i+7 motor i+1, bits 24..31 the board |
 
-use super::{FrameError, FrameKind, HEADER_LEN, Reader, Writer};
+use crate::error::FrameError;
+use crate::frame::{FrameKind, HEADER_LEN};
+use crate::wire::{Reader, Writer};
 
 /// What the three setpoints of a [`MotorCommand`] are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
