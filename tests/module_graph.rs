@@ -4,7 +4,8 @@
 //!   and, from a top-level file, `super::x`, outside `#[cfg(test)]` and
 //!   comments);
 //! - each crate depends only on the bbr crates its place allows (README's
-//!   layout table): core on none, plant on core, io and telemetry on none,
+//!   layout table): core on none, plant on core, frame and telemetry on
+//!   none, io on frame,
 //!   robot on core and plant, log on robot, sim on robot, plant and io,
 //!   tools on robot and sim;
 //! - the daemon crate holds the threads, ports, the config file and the CLI
@@ -128,9 +129,10 @@ fn find_cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>>
     None
 }
 
-const CRATES: [&str; 9] = [
+const CRATES: [&str; 10] = [
     "core",
     "plant",
+    "frame",
     "io",
     "telemetry",
     "robot",
@@ -191,7 +193,8 @@ fn each_crate_touches_only_what_its_place_allows() {
     let allowed: BTreeMap<&str, &[&str]> = [
         ("core", &[][..]),
         ("plant", &["core"][..]),
-        ("io", &[][..]),
+        ("frame", &[][..]),
+        ("io", &["frame"][..]),
         ("telemetry", &[][..]),
         ("robot", &["core", "plant"][..]),
         ("log", &["core", "plant", "robot"][..]),

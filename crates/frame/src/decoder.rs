@@ -5,7 +5,8 @@
 use crate::accumulator::{Cut, FrameAccumulator};
 use crate::cobs::{self, CobsError};
 use crate::error::FrameError;
-use crate::frame::{Frame, MAX_BODY_LEN, MAX_ENCODED_LEN};
+use crate::frame::Frame;
+use crate::kind::{MAX_BODY_LEN, MAX_ENCODED_LEN};
 
 /// Counts of the decoder's outcomes since it was made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,7 +1,7 @@
 //! Why a received frame was dropped.
 
 use crate::cobs::CobsError;
-use crate::frame::{CRC_LEN, FrameKind, HEADER_LEN, MAX_ENCODED_LEN, PROTOCOL_VERSION};
+use crate::kind::{CRC_LEN, FrameKind, HEADER_LEN, MAX_ENCODED_LEN, PROTOCOL_VERSION};
 use core::fmt;
 
 /// Why a frame was dropped. Each names the byte or field at fault.

@@ -8,6 +8,7 @@
 //! A board sends one at least every 100 ms even when it has nothing else to
 //! send; the host sends one to the motor board at its `heartbeat_ms`.
 
+use crate::kind::FrameKind;
 use crate::wire::{Reader, Writer};
 
 /// Liveness and status of the sender.
@@ -22,7 +23,7 @@ pub struct Heartbeat {
 
 impl Heartbeat {
     /// Payload size, bytes.
-    pub const LEN: usize = 4;
+    pub const LEN: usize = FrameKind::Heartbeat.payload_len();
 
     pub(crate) fn write(&self, w: &mut Writer<'_>) {
         w.u16(self.status);

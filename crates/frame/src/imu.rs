@@ -7,6 +7,7 @@
 //! | 32 | 4 | temperature, f32, °C |
 //! | 36 | 2 | averaged, u16: raw samples averaged into this one (≥ 1) |
 
+use crate::kind::FrameKind;
 use crate::wire::{Reader, Writer};
 
 /// One IMU sample as the board sends it (values are not range-checked:
@@ -25,7 +26,7 @@ pub struct ImuSample {
 
 impl ImuSample {
     /// Payload size, bytes.
-    pub const LEN: usize = 30;
+    pub const LEN: usize = FrameKind::ImuSample.payload_len();
 
     pub(crate) fn write(&self, w: &mut Writer<'_>) {
         w.f32x3(self.gyro_rad_s);

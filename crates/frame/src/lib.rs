@@ -10,8 +10,9 @@
 //! - [`cobs`]: COBS encode and decode of one block; [`accumulator`]: cuts a
 //!   byte stream at each 0x00 and resynchronizes.
 //! - [`crc`]: the CRC (CRC-16/CCITT-FALSE).
-//! - [`frame`]: header, [`FrameKind`], [`Payload`], [`Frame`] and its
-//!   encoding (body, and wire: 0x00, COBS(body), 0x00).
+//! - [`kind`]: [`FrameKind`] and the protocol's sizes; [`frame`]: the
+//!   header, [`Payload`], [`Frame`] and its encoding (body, and wire: 0x00,
+//!   COBS(body), 0x00), and its checked decoding.
 //! - The payloads: [`imu`] (IMU sample), [`motor`] (motor command, motor
 //!   feedback, fault bits), [`heartbeat`].
 //! - [`decoder`]: bytes in, checked frames out, with counters by cause.
@@ -31,6 +32,7 @@ pub mod error;
 pub mod frame;
 pub mod heartbeat;
 pub mod imu;
+pub mod kind;
 pub mod motor;
 mod wire;
 
@@ -38,10 +40,11 @@ pub use cobs::CobsError;
 pub use crc::crc16;
 pub use decoder::{DecodeStats, Decoder};
 pub use error::FrameError;
-pub use frame::{
-    CRC_LEN, Frame, FrameKind, HEADER_LEN, MAX_BODY_LEN, MAX_ENCODED_LEN, MAX_PAYLOAD_LEN,
-    MAX_WIRE_LEN, PROTOCOL_VERSION, Payload,
-};
+pub use frame::{Frame, Payload};
 pub use heartbeat::Heartbeat;
 pub use imu::ImuSample;
+pub use kind::{
+    CRC_LEN, FrameKind, HEADER_LEN, MAX_BODY_LEN, MAX_ENCODED_LEN, MAX_PAYLOAD_LEN, MAX_WIRE_LEN,
+    PROTOCOL_VERSION,
+};
 pub use motor::{CommandMode, MotorCommand, MotorFeedback};

@@ -19,7 +19,7 @@
 //! | 44 | 4 | faults, u32: bits 8i..8i+7 motor i+1, bits 24..31 the board |
 
 use crate::error::FrameError;
-use crate::frame::{FrameKind, HEADER_LEN};
+use crate::kind::{FrameKind, HEADER_LEN};
 use crate::wire::{Reader, Writer};
 
 /// What the three setpoints of a [`MotorCommand`] are.
@@ -46,7 +46,7 @@ pub struct MotorCommand {
 
 impl MotorCommand {
     /// Payload size, bytes.
-    pub const LEN: usize = 14;
+    pub const LEN: usize = FrameKind::MotorCommand.payload_len();
     /// The bits of `enable` that mean something.
     pub const ENABLE_MASK: u8 = 0b111;
 
@@ -126,7 +126,7 @@ pub struct MotorFeedback {
 
 impl MotorFeedback {
     /// Payload size, bytes.
-    pub const LEN: usize = 40;
+    pub const LEN: usize = FrameKind::MotorFeedback.payload_len();
 
     /// The fault byte of motor `i` (0-based).
     pub const fn motor_faults(&self, i: usize) -> u32 {
