@@ -18,7 +18,9 @@
 //! | 32 | 12 | measured currents, f32, A |
 //! | 44 | 4 | faults, u32: bits 8i..8i+7 motor i+1, bits 24..31 the board |
 
-use super::{FrameError, FrameKind, HEADER_LEN, Reader, Writer};
+use crate::error::FrameError;
+use crate::kind::{FrameKind, HEADER_LEN};
+use crate::wire::{Reader, Writer};
 
 /// What the three setpoints of a [`MotorCommand`] are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -44,7 +46,7 @@ pub struct MotorCommand {
 
 impl MotorCommand {
     /// Payload size, bytes.
-    pub const LEN: usize = 14;
+    pub const LEN: usize = FrameKind::MotorCommand.payload_len();
     /// The bits of `enable` that mean something.
     pub const ENABLE_MASK: u8 = 0b111;
 
@@ -124,7 +126,7 @@ pub struct MotorFeedback {
 
 impl MotorFeedback {
     /// Payload size, bytes.
-    pub const LEN: usize = 40;
+    pub const LEN: usize = FrameKind::MotorFeedback.payload_len();
 
     /// The fault byte of motor `i` (0-based).
     pub const fn motor_faults(&self, i: usize) -> u32 {
