@@ -56,6 +56,11 @@ impl FakeDaemon {
                 s.t_ns = tick * 5_000_000;
                 s.mode = mode.code();
                 s.controller = controller.code();
+                // Component i of the estimate is i, of the reference -i.
+                for i in 0..s.estimate.len() {
+                    s.estimate[i] = i as f64;
+                    s.reference[i] = -(i as f64);
+                }
                 telemetry.push(&s);
                 tick += 1;
                 next += Duration::from_millis(5);
@@ -79,6 +84,11 @@ impl Drop for FakeDaemon {
         }
     }
 }
+
+/// The state's components, named as in the log's JSON schema.
+const STATE_FIELDS: [&str; 10] = [
+    "x_s", "y_s", "psi_x", "psi_y", "psi_z", "dx_s", "dy_s", "dpsi_x", "dpsi_y", "dpsi_z",
+];
 
 fn instance(test: &str) -> String {
     format!("test-tools-{test}-{}", std::process::id())
@@ -111,7 +121,11 @@ fn bbr_telemetry_json_prints_every_sample_as_a_json_line() {
         assert_eq!(v["mode"], "idle");
         assert_eq!(v["controller"], "lqr");
         assert_eq!(v["fault"], "none");
-        assert_eq!(v["estimate"].as_array().map(Vec::len), Some(10));
+        for (i, name) in STATE_FIELDS.iter().enumerate() {
+            assert_eq!(v["estimate"][name].as_f64(), Some(i as f64), "{v}");
+            assert_eq!(v["reference"][name].as_f64(), Some(-(i as f64)), "{v}");
+        }
+        assert_eq!(v["estimate"].as_object().map(|o| o.len()), Some(10));
     }
     assert!(
         stderr.contains("100 samples") && stderr.contains("0 gap(s)"),

@@ -93,6 +93,16 @@ impl CreateError {
             CreateFailure::RequestResponseOpen(RequestResponseOpenError::DoesNotExist)
         )
     }
+
+    /// Whether the service's one publisher or one server is already there:
+    /// another daemon runs on this instance.
+    pub fn is_taken(&self) -> bool {
+        matches!(
+            self.source,
+            CreateFailure::Publisher(PublisherCreateError::ExceedsMaxSupportedPublishers)
+                | CreateFailure::Server(ServerCreateError::ExceedsMaxSupportedServers)
+        )
+    }
 }
 
 /// Why a sample could not be published.

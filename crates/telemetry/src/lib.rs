@@ -10,7 +10,8 @@
 //!   one publisher (the daemon's loop), up to [`TELEMETRY_MAX_SUBSCRIBERS`]
 //!   subscribers, each with a queue of [`TELEMETRY_BUFFER_SAMPLES`] that
 //!   overwrites its oldest sample when full (the publisher never waits), and
-//!   [`TELEMETRY_HISTORY_SAMPLES`] of history for late subscribers.
+//!   [`TELEMETRY_HISTORY_SAMPLES`] (the newest sample) of history for late
+//!   subscribers.
 //! - `bbr/<instance>/command`, request-response of [`CommandRequest`] →
 //!   [`CommandResponse`]: one server (the daemon), up to
 //!   [`COMMAND_MAX_CLIENTS`] clients.
@@ -69,7 +70,7 @@ pub use ports::{
     check_instance, command_service, global_config, telemetry_service,
 };
 #[cfg(feature = "serde")]
-pub use sample::{CodeName, TelemetryJson};
+pub use sample::{CodeName, NamedState, TelemetryJson};
 pub use sample::{FAULT_DETAIL_LEN, STATE_LEN, STATE_NAMES, TelemetrySample};
 pub use stale::{StaleCleanup, remove_stale_resources, remove_stale_resources_with_config};
 

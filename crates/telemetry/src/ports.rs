@@ -40,9 +40,10 @@ pub const DEFAULT_INSTANCE: &str = "bbr";
 /// never waits for a subscriber.
 pub const TELEMETRY_BUFFER_SAMPLES: usize = 4096;
 
-/// Samples the publisher keeps for a subscriber that joins late (1.28 s at
-/// 200 Hz), delivered when it connects.
-pub const TELEMETRY_HISTORY_SAMPLES: usize = 256;
+/// Samples the publisher keeps for a subscriber that joins late: the newest
+/// one, delivered when it connects, so that a viewer that joins a running
+/// daemon starts at most one tick behind it (not with seconds of the past).
+pub const TELEMETRY_HISTORY_SAMPLES: usize = 1;
 
 /// Subscribers the telemetry service takes at once.
 pub const TELEMETRY_MAX_SUBSCRIBERS: usize = 8;

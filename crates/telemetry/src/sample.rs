@@ -132,8 +132,8 @@ impl TelemetrySample {
             fault: CodeName(self.fault()),
             fault_detail: self.fault_detail_str(),
             controller: CodeName(self.controller()),
-            estimate: &self.estimate,
-            reference: &self.reference,
+            estimate: NamedState(&self.estimate),
+            reference: NamedState(&self.reference),
             tau_virtual_nm: &self.tau_virtual_nm,
             wheel_command_nm: &self.wheel_command_nm,
             ramp: self.ramp,
@@ -173,6 +173,24 @@ macro_rules! serialize_code_name {
 #[cfg(feature = "serde")]
 serialize_code_name!(Mode, FaultCode, ControllerCode);
 
+/// A state serialized as an object keyed by [`STATE_NAMES`]
+/// (`{"x_s": .., "y_s": .., ..}`), in their order.
+#[cfg(feature = "serde")]
+#[derive(Debug, Clone, Copy)]
+pub struct NamedState<'a>(pub &'a [f64; STATE_LEN]);
+
+#[cfg(feature = "serde")]
+impl serde::Serialize for NamedState<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(STATE_LEN))?;
+        for (name, value) in STATE_NAMES.iter().zip(self.0) {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
+}
+
 /// The JSON form of a [`TelemetrySample`] (one object per sample in
 /// `bbr telemetry --json`); same fields and units as the sample.
 #[cfg(feature = "serde")]
@@ -190,10 +208,10 @@ pub struct TelemetryJson<'a> {
     pub fault_detail: &'a str,
     /// Controller name.
     pub controller: CodeName<ControllerCode>,
-    /// Estimated state (SI units, rad).
-    pub estimate: &'a [f64; STATE_LEN],
-    /// Reference state.
-    pub reference: &'a [f64; STATE_LEN],
+    /// Estimated state (SI units, rad), an object keyed by [`STATE_NAMES`].
+    pub estimate: NamedState<'a>,
+    /// Reference state, keyed as `estimate`.
+    pub reference: NamedState<'a>,
     /// Virtual torques \[N·m\].
     pub tau_virtual_nm: &'a [f64; 3],
     /// Wheel torque commands \[N·m\].
@@ -251,11 +269,20 @@ mod tests {
         s.tick = 7;
         s.mode = Mode::Balancing.code();
         s.controller = 42;
+        s.estimate[3] = 0.25;
+        s.reference[5] = -1.5;
         let v = serde_json::to_value(s.json_view()).unwrap();
+        assert_eq!(v["estimate"]["psi_y"], 0.25);
+        assert_eq!(v["reference"]["dx_s"], -1.5);
         assert_eq!(v["tick"], 7);
         assert_eq!(v["mode"], "balancing");
         assert_eq!(v["fault"], "none");
         assert_eq!(v["controller"], "unknown(42)");
-        assert_eq!(v["estimate"].as_array().unwrap().len(), STATE_LEN);
+        let estimate = v["estimate"].as_object().unwrap();
+        let mut names: Vec<&str> = estimate.keys().map(String::as_str).collect();
+        names.sort_unstable();
+        let mut expected = STATE_NAMES.to_vec();
+        expected.sort_unstable();
+        assert_eq!(names, expected);
     }
 }

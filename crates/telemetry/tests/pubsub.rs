@@ -54,7 +54,7 @@ fn five_thousand_samples_arrive_in_order_without_a_gap() {
 }
 
 #[test]
-fn a_subscriber_may_start_before_the_publisher_and_a_late_one_gets_the_history() {
+fn a_subscriber_may_start_before_the_publisher_and_a_late_one_starts_at_the_newest_sample() {
     let name = instance("order");
     let early = TelemetrySubscriber::create(&name).expect("early subscriber");
     let mut publisher = TelemetryPublisher::create(&name).expect("publisher");
@@ -67,8 +67,9 @@ fn a_subscriber_may_start_before_the_publisher_and_a_late_one_gets_the_history()
     let late = TelemetrySubscriber::create(&name).expect("late subscriber");
     publisher.publish(&sample(total)).expect("publish");
     let first = late.receive().expect("receive").expect("history sample");
-    // The history (the last samples before it joined), then the new one.
-    assert_eq!(first.tick, total - TELEMETRY_HISTORY_SAMPLES as u64);
+    // The history (the newest sample before it joined), then the new one.
+    assert_eq!(TELEMETRY_HISTORY_SAMPLES, 1);
+    assert_eq!(first.tick, total - 1);
     assert_eq!(drain(&late, first.tick + 1), total + 1);
 }
 

@@ -2,11 +2,11 @@
 //! another process (iceoryx2 shared memory, `bbr/<instance>/telemetry`).
 //!
 //! Every sample is received (the subscriber's queue holds 20 s); with
-//! `--json` each is printed as one JSON object per line, otherwise a short
-//! human line at most every 100 ms. It starts with the daemon's recent
-//! history (up to 256 samples, 1.28 s) when it joins a running daemon. At
-//! the end a summary goes to stderr: how many samples, the tick range, and
-//! any gaps in the tick numbers.
+//! `--json` or `--count` each is printed, as one JSON object or one short
+//! human line per line, otherwise a human line at most every 100 ms. When
+//! it joins a running daemon it starts at the newest sample (at most one
+//! tick old). At the end a summary goes to stderr: how many samples, the
+//! tick range, and any gaps in the tick numbers.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -27,7 +27,7 @@ const COUNT_TIMEOUT_S: f64 = 5.0;
 /// `bbr telemetry` arguments.
 #[derive(Debug, Args)]
 pub struct TelemetryArgs {
-    /// Stop after this many samples.
+    /// Print this many samples, one line each, then stop.
     #[arg(long)]
     count: Option<u64>,
     /// One JSON object per sample per line (tick, t_ns, mode, fault,
@@ -139,6 +139,11 @@ pub fn run(args: &TelemetryArgs) -> Result<ExitCode> {
             if args.json {
                 let line = serde_json::to_string(&sample.json_view())?;
                 if writeln!(out, "{line}").is_err() {
+                    break 'poll Ok(());
+                }
+            } else if args.count.is_some() {
+                // `--count N` prints N lines: every sample, unthrottled.
+                if writeln!(out, "{}", plain_line(&sample)).is_err() {
                     break 'poll Ok(());
                 }
             } else {
