@@ -386,7 +386,8 @@ fn cli_sweep_json_rows_and_errors() {
     assert_eq!(rows.len(), 4);
     assert_eq!(rows[0]["alpha_deg"], 80.0);
     assert_eq!(rows[0]["stable"], true);
-    assert_eq!(rows[0]["gain_margin_db"], "inf");
+    // An infinite gain margin is null, as in `design check --json`.
+    assert!(rows[0]["gain_margin_db"].is_null(), "{}", rows[0]);
     assert!(rows[0]["phase_margin_deg"].as_f64().unwrap() > 60.0);
     assert!(rows[0]["slowest_pole"][0].as_f64().unwrap() < 0.0);
     assert_eq!(rows[3]["stable"], false);

@@ -161,17 +161,10 @@ pub fn run_sweep(
     })
 }
 
-/// A number for JSON: finite as is, ±∞ as `"inf"`/`"-inf"`, NaN as `null`.
+/// A number for JSON: finite as is, anything else (±∞, NaN) `null`, as in
+/// every JSON output of `bbr` (`design check` too).
 pub fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else if v.is_nan() {
-        Value::Null
-    } else if v > 0.0 {
-        json!("inf")
-    } else {
-        json!("-inf")
-    }
+    if v.is_finite() { json!(v) } else { Value::Null }
 }
 
 fn cell(v: f64) -> String {
