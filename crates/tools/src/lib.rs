@@ -11,4 +11,5 @@
 pub mod analyze;
 pub mod design;
 pub mod plot;
+pub mod progress;
 pub mod spectrum;

@@ -241,7 +241,12 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     let mut records: Vec<TickRecord> = Vec::new();
     let keep = args.plot.is_some();
     let mut log_error = None;
+    let bar = bbr_tools::progress::SimulatedTime::new(
+        scenario.duration_s,
+        &format!("bbr sim {}", scenario.kind.name()),
+    );
     let summary = run_records(&setup, &scenario, |r, tick| {
+        bar.at(tick.t_ns as f64 * 1e-9);
         if let Some(w) = writer.as_mut() {
             if let Err(e) = w.write(r) {
                 log_error.get_or_insert(e);
@@ -251,6 +256,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             records.push(*tick);
         }
     })?;
+    bar.finish();
     if let Some(e) = log_error {
         return Err(e.into());
     }

@@ -303,14 +303,28 @@ fn controller_study(
             ),
         ],
     };
-    let worst = cases
-        .par_iter()
-        .map(|(fig, point, body)| worst_case(base, nominal, controller, *fig, point, *body))
-        .collect::<Result<Vec<_>, AnalyzeError>>()?;
     let scan_l: Vec<f64> = (0..steps(0.1, 1.2, opts.balance_scan_step_m))
         .map(|i| 0.1 + opts.balance_scan_step_m * i as f64)
         .filter(|l| *l <= 1.2 + 1e-9)
         .collect();
+    // The nonlinear runs take most of the time: a bar of their own.
+    let bar = if opts.progress {
+        crate::progress::bar(
+            (cases.len() + scan_l.len()) as u64,
+            &format!("{} nonlinear inverse steps", controller.name()),
+            "{msg} [{bar:40}] {pos}/{len} runs, {eta} left",
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let worst = cases
+        .par_iter()
+        .map(|(fig, point, body)| {
+            let w = worst_case(base, nominal, controller, *fig, point, *body);
+            bar.inc(1);
+            w
+        })
+        .collect::<Result<Vec<_>, AnalyzeError>>()?;
     let (m_b1, l_param) = (parameter("m_b1")?, parameter("l")?);
     let balance_scan = scan_l
         .par_iter()
@@ -324,9 +338,11 @@ fn controller_study(
                 Some(&StepOptions::default()),
             )?;
             let balances = row.step.as_ref().is_some_and(|s| s.balances);
+            bar.inc(1);
             Ok((l, row.stable(), balances))
         })
         .collect::<Result<Vec<_>, AnalyzeError>>()?;
+    bar.finish_and_clear();
     Ok(ControllerStudy {
         controller,
         balance_scan,
