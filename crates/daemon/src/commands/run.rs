@@ -826,8 +826,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
                 0
             }
         };
-        let (port, loop_telemetry) = TelemetryPort::start(&instance)?;
-        let (bridge, loop_commands) = CommandBridge::start(&instance)?;
+        let (port, loop_telemetry) =
+            TelemetryPort::start(&instance).map_err(|e| instance_taken(e, &instance))?;
+        let (bridge, loop_commands) =
+            CommandBridge::start(&instance).map_err(|e| instance_taken(e, &instance))?;
         Some((instance, stale, port, bridge, loop_telemetry, loop_commands))
     } else {
         None
@@ -927,6 +929,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         None => print_summary(&summary),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A port that another daemon already holds on `instance` becomes an error
+/// that says so and names the way out, `--ipc-instance`; other errors pass.
+fn instance_taken(e: anyhow::Error, instance: &str) -> anyhow::Error {
+    if e.downcast_ref::<bbr_telemetry::CreateError>()
+        .is_some_and(bbr_telemetry::CreateError::is_taken)
+    {
+        e.context(format!(
+            "the iceoryx2 instance {instance:?} is in use by another `bbr run`: \
+             stop it, or start this daemon on another with --ipc-instance NAME"
+        ))
+    } else {
+        e
+    }
 }
 
 fn join<T>(h: std::thread::JoinHandle<Result<T>>) -> Result<T> {
