@@ -187,8 +187,21 @@ fn bode_writes_svg_and_csv_and_refuses_an_lqr_position_loop() {
         .find(|w| w[0].1 > 0.0 && w[1].1 <= 0.0)
         .unwrap();
     assert!((cross[0].0 - 9.0).abs() < 0.2, "{cross:?}");
+    // The frequency axis ends at the Nyquist frequency of the 200 Hz loop.
+    let last_hz = rows.last().unwrap().0;
+    assert!((last_hz - 100.0).abs() < 1e-6, "last row at {last_hz} Hz");
+    assert!(rows.iter().all(|r| r.0 <= 100.0 + 1e-6));
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.contains("<svg") && text.contains("frequency [Hz]"));
+    // The crossover is marked, labelled with its frequency and phase margin.
+    let marker = text
+        .split("crossover ")
+        .nth(1)
+        .and_then(|t| t.split(" Hz").next())
+        .and_then(|f| f.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no crossover label in the SVG"));
+    assert!((marker - cross[0].0).abs() < 0.2, "marked at {marker} Hz");
+    assert!(text.contains("phase margin"), "no phase margin label");
     let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
         .args([
             "design",

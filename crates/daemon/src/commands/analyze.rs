@@ -308,10 +308,8 @@ fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         } else {
             write_picture(
                 path,
-                &Curves::phase_margins(
+                &Curves::of_sweep(
                     &s,
-                    parameter.key(),
-                    1.0,
                     &format!(
                         "{} controller, {} kinematics: phase margin over {}",
                         controller.name().to_uppercase(),

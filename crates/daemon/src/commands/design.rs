@@ -61,6 +61,7 @@ fn filter(args: &FilterArgs) -> Result<ExitCode> {
         write_svg(
             &rows,
             "FIR torque filter (Sec. 5.1.2): 5 taps at 200 Hz",
+            None,
             svg,
         )?;
     }
@@ -194,7 +195,7 @@ fn print_report(r: &Report) {
 }
 
 fn bode(args: &BodeArgs) -> Result<ExitCode> {
-    use bbr_tools::design::bode_plot::{bode_rows, to_csv, write_svg};
+    use bbr_tools::design::bode_plot::{BodeMarkers, bode_rows, to_csv, write_svg};
     use bbr_tools::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
     let loaded = args.model.load()?;
     let which = match args.loop_name {
@@ -210,7 +211,10 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         })?,
         OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
     };
-    let rows = bode_rows(&l);
+    // The loop is sampled at the loop rate: its Nyquist frequency ends the plot.
+    let nyquist_hz = loaded.config.lqr.loop_rate_hz / 2.0;
+    let rows = bode_rows(&l, nyquist_hz);
+    let m = loop_margins(&l)?;
     let title = format!(
         "{:?} loop, {:?} controller, {} kinematics",
         args.loop_name,
@@ -218,7 +222,7 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         loaded.model.kinematics().name()
     );
     if let Some(svg) = &args.svg {
-        write_svg(&rows, &title, svg)?;
+        write_svg(&rows, &title, Some(&BodeMarkers::of(&m)), svg)?;
     }
     match args.csv.as_deref() {
         Some("-") => print!("{}", to_csv(&rows)),
@@ -227,7 +231,6 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         None => {}
     }
     if args.csv.as_deref() != Some("-") {
-        let m = loop_margins(&l)?;
         let gm = |g: Option<bbr_core::lti::freq::GainMargin>| {
             g.map_or("undefined (closed loop unstable)".to_string(), |g| {
                 format!("{:.2} dB", g.db)

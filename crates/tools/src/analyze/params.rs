@@ -236,6 +236,20 @@ impl Parameter {
         self.key
     }
 
+    /// The unit of the sweep's values (those of `bbr model params`; `deg`
+    /// for `alpha_deg`, `-` for the gear ratio `k`).
+    pub fn unit(&self) -> &'static str {
+        match self.key {
+            "m_s" | "m_b1" | "m_b2" | "m_b" | "m_ow" | "m_gh" | "m_m" => "kg",
+            "r_s" | "h" | "h1" | "h2" | "w_b" | "l" | "r_w" => "m",
+            "i_s" | "i_b_x" | "i_b_y" | "i_b_z" | "i_m" | "i_w" => "kg m^2",
+            "alpha_rad" | "beta_rad" => "rad",
+            "alpha_deg" => "deg",
+            "g" => "m/s^2",
+            _ => "-",
+        }
+    }
+
     /// Whether the value goes through a [`BodyRule`].
     pub fn is_body(&self) -> bool {
         matches!(self.target, Target::UpperMass | Target::Height)
@@ -495,6 +509,9 @@ pub struct Axis {
     pub parameter: Parameter,
     /// The values, in the sweep's unit (absolute, `--relative` resolved).
     pub values: Vec<f64>,
+    /// With `--relative`: the nominal value the factors multiplied, in the
+    /// sweep's unit; the plots show the factors.
+    pub relative_to: Option<f64>,
 }
 
 impl Axis {
@@ -533,7 +550,27 @@ impl Axis {
                 (from + (to - from) * t) * scale
             })
             .collect();
-        Ok(Self { parameter, values })
+        Ok(Self {
+            parameter,
+            values,
+            relative_to: relative.then_some(scale),
+        })
+    }
+
+    /// A value as the plots show it: the factor of the nominal value with
+    /// `--relative`, else the value itself.
+    pub fn plotted(&self, value: f64) -> f64 {
+        self.relative_to.map_or(value, |nominal| value / nominal)
+    }
+
+    /// The axis's label in the plots, with its unit: `i_s [kg m^2]`, or
+    /// with `--relative` `i_s / nominal (0.0123 kg m^2) [-]`.
+    pub fn label(&self) -> String {
+        let (key, unit) = (self.parameter.key(), self.parameter.unit());
+        match self.relative_to {
+            Some(nominal) => format!("{key} / nominal ({nominal:.4} {unit}) [-]"),
+            None => format!("{key} [{unit}]"),
+        }
     }
 }
 
@@ -612,6 +649,18 @@ mod tests {
                 SWEEPABLE.contains(&k) || DERIVED.iter().any(|(d, _)| *d == k),
                 "{k}"
             );
+        }
+    }
+
+    #[test]
+    fn every_sweepable_key_has_the_unit_of_model_params() {
+        let entries = base().entries();
+        for k in SWEEPABLE {
+            let unit = p(k).unit();
+            match entries.iter().find(|e| e.key == k) {
+                Some(e) => assert_eq!(unit, e.unit, "{k}"),
+                None => assert_eq!((k, unit), ("alpha_deg", "deg")),
+            }
         }
     }
 

@@ -178,6 +178,69 @@ impl Curves {
     }
 }
 
+impl Curves {
+    /// The phase margins of a line sweep over its axis as the axis's label
+    /// says: the values with their unit, or the factors of the nominal value
+    /// with `--relative`.
+    pub fn of_sweep(sweep: &Sweep, title: &str) -> Self {
+        let axis = &sweep.spec.axis;
+        let x_scale = axis.relative_to.map_or(1.0, |nominal| 1.0 / nominal);
+        Self::phase_margins(sweep, &axis.label(), x_scale, title)
+    }
+
+    /// The range of the x values drawn (those with a finite y), if any.
+    pub fn x_extent(&self) -> Option<Range<f64>> {
+        let xs = || {
+            self.series
+                .iter()
+                .flat_map(|(_, p)| p.iter())
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(x, _)| *x)
+        };
+        Some(xs().reduce(f64::min)?..xs().reduce(f64::max)?)
+    }
+}
+
+/// Draws, in place of a plot that cannot be drawn, its title and why.
+fn draw_notice<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    why: &str,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (w, h) = root.dim_in_pixel();
+    let centred = |size: u32| {
+        TextStyle::from((FONT, size).into_font()).color(&BLACK).pos(
+            plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ),
+        )
+    };
+    let (cx, cy) = ((w / 2) as i32, (h / 2) as i32);
+    root.draw(&Text::new(title.to_string(), (cx, cy - 60), centred(22)))
+        .map_err(e)?;
+    // Long reasons on lines of at most ~90 characters.
+    let mut lines: Vec<String> = vec![String::new()];
+    for word in format!("Nothing to plot: {why}").split_whitespace() {
+        let last = lines.len() - 1;
+        if !lines[last].is_empty() && lines[last].len() + word.len() > 90 {
+            lines.push(String::new());
+        }
+        let last = lines.len() - 1;
+        if !lines[last].is_empty() {
+            lines[last].push(' ');
+        }
+        lines[last].push_str(word);
+    }
+    for (i, line) in lines.into_iter().enumerate() {
+        root.draw(&Text::new(line, (cx, cy + 28 * i as i32), centred(18)))
+            .map_err(e)?;
+    }
+    root.present().map_err(e)
+}
+
 impl Picture for Curves {
     fn size_px(&self) -> (u32, u32) {
         (1000, 620)
@@ -185,6 +248,13 @@ impl Picture for Curves {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        if self.x_extent().is_none() {
+            return draw_notice(
+                root,
+                &self.title,
+                "no point of the sweep has a finite value to draw (no stable closed loop, no phase margin)",
+            );
+        }
         root.fill(&WHITE).map_err(e)?;
         let xs = span(
             self.series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)),
@@ -308,15 +378,30 @@ fn pm_color(pm: f64) -> RGBColor {
 }
 
 impl GridMap<'_> {
-    fn cells(&self) -> (Vec<f64>, Vec<f64>) {
-        let xs = self.sweep.spec.axis.values.clone();
+    /// The cells' centres as drawn: each axis's values, or with `--relative`
+    /// their factors of the nominal value.
+    pub fn cells(&self) -> (Vec<f64>, Vec<f64>) {
+        let plotted = |a: &super::Axis| a.values.iter().map(|&v| a.plotted(v)).collect();
+        let xs = plotted(&self.sweep.spec.axis);
         let ys = self
             .sweep
             .spec
             .axis2
             .as_ref()
-            .map_or_else(|| vec![0.0], |a| a.values.clone());
+            .map_or_else(|| vec![0.0], plotted);
         (xs, ys)
+    }
+
+    /// The axes' labels, with units.
+    pub fn labels(&self) -> (String, String) {
+        (
+            self.sweep.spec.axis.label(),
+            self.sweep
+                .spec
+                .axis2
+                .as_ref()
+                .map_or_else(String::new, super::Axis::label),
+        )
     }
 
     fn edges(v: &[f64]) -> Vec<(f64, f64)> {
@@ -358,7 +443,7 @@ impl GridMap<'_> {
         else {
             return Ok(());
         };
-        let keys = self.sweep.keys();
+        let (x_label, y_label) = self.labels();
         let mut chart = ChartBuilder::on(area)
             .caption(caption, (FONT, 19))
             .margin(15)
@@ -369,8 +454,8 @@ impl GridMap<'_> {
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc(keys.first().copied().unwrap_or(""))
-            .y_desc(keys.get(1).copied().unwrap_or(""))
+            .x_desc(x_label.as_str())
+            .y_desc(y_label.as_str())
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 17))
             .draw()
@@ -477,6 +562,34 @@ pub struct StepPicture<'a> {
     pub trace: &'a [TracePoint],
     /// Each wheel's torque limit \[N m\].
     pub max_torque_nm: f64,
+    /// The tilt \[deg\] at which the model broke down, if it did
+    /// ([`super::StepOutcome::breakdown_tilt_deg`]).
+    pub breakdown_tilt_deg: Option<f64>,
+}
+
+impl StepPicture<'_> {
+    /// Why the run cannot be drawn (fewer than two samples with a finite
+    /// pitch: no line), if it cannot.
+    pub fn why_empty(&self) -> Option<String> {
+        let finite = self
+            .trace
+            .iter()
+            .filter(|p| p.t_s.is_finite() && p.pitch_deg.is_finite())
+            .count();
+        if finite >= 2 {
+            return None;
+        }
+        let t_s = self.trace.last().map_or(0.0, |p| p.t_s);
+        Some(match self.breakdown_tilt_deg {
+            Some(tilt) => format!(
+                "the model broke down at t = {t_s:.3} s, at a tilt of {tilt:.2} deg: its mass matrix \
+                 ceased to be positive definite, so these parameters describe no body and there is no run to show"
+            ),
+            None => format!(
+                "the run has {finite} sample(s) with a finite pitch, fewer than the two a line needs"
+            ),
+        })
+    }
 }
 
 impl Picture for StepPicture<'_> {
@@ -486,6 +599,9 @@ impl Picture for StepPicture<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        if let Some(why) = self.why_empty() {
+            return draw_notice(root, &self.title, &why);
+        }
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(&self.title, (FONT, 21)).map_err(e)?;
         let (top, bottom) = root.split_vertically(370);

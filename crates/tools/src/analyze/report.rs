@@ -448,6 +448,8 @@ fn pictures(dir: &Path, s: &Study) -> Result<Vec<PathBuf>, AnalyzeError> {
                 ("linear", w.linear.as_ref()),
             ] {
                 let Some(run) = run else { continue };
+                // Not recorded: no picture (a recorded run that cannot be
+                // drawn gets one that says why).
                 if run.trace.is_empty() {
                     continue;
                 }
@@ -460,6 +462,7 @@ fn pictures(dir: &Path, s: &Study) -> Result<Vec<PathBuf>, AnalyzeError> {
                         ),
                         trace: &run.trace,
                         max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
+                        breakdown_tilt_deg: run.breakdown_tilt_deg,
                     },
                 )?);
             }

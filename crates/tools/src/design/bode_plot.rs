@@ -2,8 +2,9 @@
 
 use crate::plot::{PlotError, register_font};
 use bbr_core::TransferFunction;
-use bbr_core::lti::freq::{FrequencyGrid, bode};
+use bbr_core::lti::freq::{FrequencyGrid, GainMargin, Margins, bode};
 use plotters::prelude::*;
+use std::f64::consts::PI;
 use std::path::Path;
 
 /// One row of the Bode table.
@@ -17,18 +18,86 @@ pub struct BodeRow {
     pub phase_deg: f64,
 }
 
-/// The loop's frequency response on a grid that covers its poles and zeros.
-pub fn bode_rows(l: &TransferFunction) -> Vec<BodeRow> {
-    let grid = FrequencyGrid::covering(l);
+/// The loop's frequency response on a grid that starts below its poles and
+/// zeros and ends at `f_max_hz`, both ends included: a sampled loop's
+/// response means nothing beyond its Nyquist frequency (the loop rate / 2),
+/// so that is where the plot ends.
+pub fn bode_rows(l: &TransferFunction, f_max_hz: f64) -> Vec<BodeRow> {
+    let covering = FrequencyGrid::covering(l);
+    let omega_max_rad_s = 2.0 * PI * f_max_hz;
+    let grid = FrequencyGrid {
+        omega_min_rad_s: covering
+            .omega_min_rad_s
+            .min(omega_max_rad_s * MIN_DECADES_SHOWN),
+        omega_max_rad_s,
+        ..covering
+    };
     bode(l, &grid)
         .into_iter()
         .map(|p| BodeRow {
-            frequency_hz: p.omega_rad_s / (2.0 * std::f64::consts::PI),
+            frequency_hz: p.omega_rad_s / (2.0 * PI),
             magnitude_db: p.magnitude_db,
             phase_deg: p.phase_deg,
         })
         .filter(|r| r.magnitude_db.is_finite() && r.phase_deg.is_finite())
         .collect()
+}
+
+/// The lowest frequency shown is at most this fraction of the highest
+/// (three decades).
+const MIN_DECADES_SHOWN: f64 = 1e-3;
+
+/// What a loop's Bode plot marks: the gain crossover with its phase margin,
+/// and the phase crossovers with the gain margins.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BodeMarkers {
+    /// The gain crossover of the smallest phase margin \[Hz\].
+    pub crossover_hz: Option<f64>,
+    /// The phase margin there \[deg\].
+    pub phase_margin_deg: f64,
+    /// The upward gain margin: (phase crossover \[Hz\], margin \[dB\]).
+    pub upward_gain_margin: Option<(f64, f64)>,
+    /// The downward gain margin: (phase crossover \[Hz\], margin \[dB\]).
+    pub downward_gain_margin: Option<(f64, f64)>,
+}
+
+impl BodeMarkers {
+    /// The markers of a loop's margins (finite ones only).
+    pub fn of(m: &Margins) -> Self {
+        let at = |g: Option<GainMargin>| {
+            g.and_then(|g| g.omega_rad_s.map(|w| (w / (2.0 * PI), g.db)))
+                .filter(|(f, db)| f.is_finite() && db.is_finite())
+        };
+        Self {
+            crossover_hz: m.crossover_hz().filter(|f| f.is_finite()),
+            phase_margin_deg: m.phase_margin_deg,
+            upward_gain_margin: at(m.upward_gain_margin),
+            downward_gain_margin: at(m.downward_gain_margin),
+        }
+    }
+
+    /// The crossover's label, as it appears in the picture.
+    pub fn crossover_label(&self) -> Option<String> {
+        self.crossover_hz.map(|f| {
+            format!(
+                "crossover {f:.3} Hz, phase margin {:.1}°",
+                self.phase_margin_deg
+            )
+        })
+    }
+
+    /// The gain margins' labels with their frequencies \[Hz\], as they
+    /// appear in the picture.
+    pub fn gain_margin_labels(&self) -> Vec<(f64, String)> {
+        let mut labels = Vec::new();
+        if let Some((f, db)) = self.upward_gain_margin {
+            labels.push((f, format!("gain margin +{db:.1} dB at {f:.3} Hz")));
+        }
+        if let Some((f, db)) = self.downward_gain_margin {
+            labels.push((f, format!("gain margin -{db:.1} dB at {f:.3} Hz")));
+        }
+        labels
+    }
 }
 
 /// The rows as CSV (`frequency_hz,magnitude_db,phase_deg`).
@@ -43,6 +112,9 @@ pub fn to_csv(rows: &[BodeRow]) -> String {
     s
 }
 
+/// The colour of the margin markers.
+const MARKER: RGBColor = RGBColor(0, 130, 0);
+
 fn draw_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
     PlotError::Draw {
         path: path.to_path_buf(),
@@ -50,8 +122,15 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
     }
 }
 
-/// Writes the magnitude and phase plots into one SVG file.
-pub fn write_svg(rows: &[BodeRow], title: &str, path: &Path) -> Result<(), PlotError> {
+/// Writes the magnitude and phase plots into one SVG file, the frequency
+/// axis from the first row's frequency to the last's, with the `markers`
+/// (those inside that range) as dashed vertical lines and their labels.
+pub fn write_svg(
+    rows: &[BodeRow],
+    title: &str,
+    markers: Option<&BodeMarkers>,
+    path: &Path,
+) -> Result<(), PlotError> {
     if rows.is_empty() {
         return Err(PlotError::NoRecords {
             dir: path.to_path_buf(),
@@ -90,6 +169,33 @@ pub fn write_svg(rows: &[BodeRow], title: &str, path: &Path) -> Result<(), PlotE
     .map_err(|e| draw_err(path, e))?;
     mag.draw_series(LineSeries::new([(f_lo, 0.0), (f_hi, 0.0)], BLACK.mix(0.5)))
         .map_err(|e| draw_err(path, e))?;
+    let markers = markers.copied().unwrap_or_default();
+    let inside = |f: &f64| (f_lo..=f_hi).contains(f);
+    let mag_y = mag.y_range();
+    let phase_y = range(|r| r.phase_deg);
+    let crossover = markers.crossover_hz.filter(inside);
+    let gain_margins: Vec<(f64, String)> = markers
+        .gain_margin_labels()
+        .into_iter()
+        .filter(|(f, _)| inside(f))
+        .collect();
+    for f in crossover.iter().chain(gain_margins.iter().map(|(f, _)| f)) {
+        mag.draw_series(DashedLineSeries::new(
+            [(*f, mag_y.start), (*f, mag_y.end)],
+            6,
+            4,
+            MARKER.stroke_width(1),
+        ))
+        .map_err(|e| draw_err(path, e))?;
+    }
+    if let (Some(f), Some(label)) = (crossover, markers.crossover_label()) {
+        mag.draw_series(std::iter::once(Text::new(
+            label,
+            (f, mag_y.end - 0.06 * (mag_y.end - mag_y.start)),
+            ("sans-serif", 16).into_font().color(&MARKER),
+        )))
+        .map_err(|e| draw_err(path, e))?;
+    }
     let mut phase = ChartBuilder::on(&bottom)
         .margin(15)
         .x_label_area_size(40)
@@ -108,6 +214,26 @@ pub fn write_svg(rows: &[BodeRow], title: &str, path: &Path) -> Result<(), PlotE
             RED.stroke_width(2),
         ))
         .map_err(|e| draw_err(path, e))?;
+    for f in crossover.iter().chain(gain_margins.iter().map(|(f, _)| f)) {
+        phase
+            .draw_series(DashedLineSeries::new(
+                [(*f, phase_y.start), (*f, phase_y.end)],
+                6,
+                4,
+                MARKER.stroke_width(1),
+            ))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    for (i, (f, label)) in gain_margins.iter().enumerate() {
+        let y = phase_y.end - (0.06 + 0.08 * i as f64) * (phase_y.end - phase_y.start);
+        phase
+            .draw_series(std::iter::once(Text::new(
+                label.clone(),
+                (*f, y),
+                ("sans-serif", 16).into_font().color(&MARKER),
+            )))
+            .map_err(|e| draw_err(path, e))?;
+    }
     for line in [-180.0, 180.0] {
         phase
             .draw_series(LineSeries::new(
