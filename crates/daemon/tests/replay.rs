@@ -7,7 +7,8 @@ mod log_common;
 
 use bbr_daemon::runtime::log_thread::DEFAULT_FLUSH_INTERVAL;
 use bbr_daemon::runtime::log_thread::LogThread;
-use bbr_daemon::runtime::replay::{Replayer, replay_file};
+use bbr_daemon::runtime::replay::{ReplayVerdict, Replayer, replay_file};
+use bbr_log::LogFile;
 use bbr_log::LogHeader;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
@@ -228,10 +229,14 @@ fn a_cut_file_replays_what_it_recovers() {
     assert!(!r.recovery.complete);
     assert!(r.recovery.records > 0 && r.recovery.records < 1000);
     assert!(r.report.identical());
+    // What it holds replays identically, but a cut file is not the whole
+    // log: exit 3, never "identical".
+    assert_eq!(r.verdict(), ReplayVerdict::Unverified);
     let out = bbr(&["replay", cut.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert_eq!(out.status.code(), Some(3), "{text}");
     assert!(text.contains("cut short"), "{text}");
+    assert!(text.contains("NOT VERIFIED"), "{text}");
 
     // --recovered: a complete copy of what the cut file holds.
     let fixed = out_dir("replay").join("cut-recovered.mcap");
@@ -241,9 +246,19 @@ fn a_cut_file_replays_what_it_recovers() {
         "--recovered",
         fixed.to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "the cut file itself is replayed"
+    );
     let copy = replay_file(&fixed).unwrap();
     assert!(copy.recovery.complete);
+    assert_eq!(
+        copy.verdict(),
+        ReplayVerdict::Identical,
+        "{:?}",
+        copy.problems()
+    );
     assert_eq!(copy.recovery.records, r.recovery.records);
     assert!(copy.report.identical());
     let bytes = std::fs::read(&fixed).unwrap();
@@ -262,4 +277,207 @@ fn a_cut_file_replays_what_it_recovers() {
     let from_copy = messages(&bytes);
     assert_eq!(from_copy.len() as u64, copy.recovery.messages);
     assert_eq!(from_copy[..], from_cut[..from_copy.len()]);
+}
+
+/// `bbr replay FILE`'s standard output, once it exited with `code`.
+fn replay_exits(file: &Path, code: i32) -> String {
+    let out = bbr(&["replay", file.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{text}");
+    text
+}
+
+/// A log of 1000 ticks in many chunks (flushed every 20 ms, written in
+/// bursts 30 ms apart), and the ticks of each chunk, in file order.
+fn chunked_log(name: &str) -> (PathBuf, Vec<Vec<u64>>) {
+    let (header, recs) = run_with_switches();
+    let path = write_log_paced(
+        name,
+        &header,
+        &recs,
+        Duration::from_millis(20),
+        Some(Duration::from_millis(30)),
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut indexes = summary.chunk_indexes.clone();
+    indexes.sort_by_key(|i| i.chunk_start_offset);
+    let ticks = indexes
+        .iter()
+        .map(|i| {
+            let mut t: Vec<u64> = summary
+                .stream_chunk(&bytes, i)
+                .unwrap()
+                .map(|m| u64::from(m.unwrap().sequence))
+                .collect();
+            t.dedup();
+            t
+        })
+        .collect::<Vec<_>>();
+    assert!(ticks.len() >= 3, "{} chunks", ticks.len());
+    assert_eq!(ticks.iter().map(Vec::len).sum::<usize>(), 1000);
+    (path, ticks)
+}
+
+/// A copy of `path` with one bit flipped in the middle of the compressed
+/// data of its chunk `k` (0-based, file order).
+fn with_bit_flipped_in_chunk(path: &Path, k: usize, name: &str) -> PathBuf {
+    let mut bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut indexes = summary.chunk_indexes.clone();
+    indexes.sort_by_key(|i| i.chunk_start_offset);
+    let i = &indexes[k];
+    // The chunk record's second half is compressed data (its header is a
+    // few dozen bytes).
+    let at = (i.chunk_start_offset + i.chunk_length * 3 / 4) as usize;
+    bytes[at] ^= 0x10;
+    let out = out_dir("replay").join(name);
+    std::fs::write(&out, bytes).unwrap();
+    out
+}
+
+fn ticks_of(path: &Path) -> Vec<u64> {
+    let mut ticks = Vec::new();
+    LogFile::open(path)
+        .unwrap()
+        .for_each_record(|r| ticks.push(r.tick))
+        .unwrap();
+    ticks
+}
+
+#[test]
+fn a_bit_flipped_in_the_middle_of_a_complete_log_is_not_identical() {
+    let (path, chunks) = chunked_log("flip-whole.mcap");
+    let middle = chunks.len() / 2;
+    let bad = with_bit_flipped_in_chunk(&path, middle, "flip-middle.mcap");
+    let r = replay_file(&bad).unwrap();
+    assert!(r.recovery.complete);
+    // The bad chunk is skipped, the chunks after it read.
+    assert_eq!(
+        r.recovery.bad_chunks.len(),
+        1,
+        "{:?}",
+        r.recovery.bad_chunks
+    );
+    assert_eq!(r.recovery.bad_chunks[0].index, middle as u64);
+    let lost = chunks[middle].len() as u64;
+    assert_eq!(r.recovery.records, 1000 - lost);
+    assert_eq!(r.verdict(), ReplayVerdict::Unverified);
+    let text = replay_exits(&bad, 3);
+    assert!(!text.contains("result:    identical"), "{text}");
+    assert!(
+        text.contains(&format!("{} ticks of 1000 in the file", 1000 - lost)),
+        "{text}"
+    );
+    assert!(text.contains(&format!("chunk {} ", middle + 1)), "{text}");
+    let out = bbr(&["replay", bad.to_str().unwrap(), "--summary-json", "-"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["identical"], false);
+    assert_eq!(v["verdict"], "unverified");
+    assert_eq!(v["records_in_file"], 1000);
+    assert_eq!(v["records"], 1000 - lost);
+}
+
+#[test]
+fn a_bit_flipped_in_the_first_chunk_is_not_identical() {
+    let (path, chunks) = chunked_log("flip-first-whole.mcap");
+    let bad = with_bit_flipped_in_chunk(&path, 0, "flip-first.mcap");
+    let r = replay_file(&bad).unwrap();
+    assert_eq!(r.recovery.bad_chunks.len(), 1);
+    assert_eq!(r.recovery.records, 1000 - chunks[0].len() as u64);
+    let text = replay_exits(&bad, 3);
+    assert!(text.contains("NOT VERIFIED"), "{text}");
+    assert!(text.contains("chunk 1 "), "{text}");
+}
+
+#[test]
+fn a_file_cut_at_ten_percent_or_without_ticks_is_not_identical() {
+    let (path, _) = chunked_log("cut10-whole.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = out_dir("replay").join("cut10.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 10]).unwrap();
+    let text = replay_exits(&cut, 3);
+    assert!(
+        text.contains("cut short") && text.contains("NOT VERIFIED"),
+        "{text}"
+    );
+    assert!(text.contains("of an unknown number in the file"), "{text}");
+
+    // A complete log that holds no tick.
+    let (header, _) = run_with_switches();
+    let empty = write_log("no-ticks.mcap", &header, &[]);
+    let r = replay_file(&empty).unwrap();
+    assert!(r.recovery.complete);
+    assert_eq!(r.recovery.records, 0);
+    assert_eq!(r.verdict(), ReplayVerdict::Unverified);
+    let text = replay_exits(&empty, 3);
+    assert!(text.contains("no tick was read"), "{text}");
+    assert!(text.contains("0 ticks of 0 in the file"), "{text}");
+}
+
+#[test]
+fn recovering_skips_a_bad_chunk_and_keeps_the_chunks_after_it() {
+    let (path, chunks) = chunked_log("recover-whole.mcap");
+    let k = 1;
+    let bad = with_bit_flipped_in_chunk(&path, k, "recover-bad.mcap");
+    let fixed = out_dir("replay").join("recover-fixed.mcap");
+    let out = bbr(&[
+        "replay",
+        bad.to_str().unwrap(),
+        "--recovered",
+        fixed.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want: Vec<u64> = chunks
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != k)
+        .flat_map(|(_, t)| t.iter().copied())
+        .collect();
+    assert_eq!(
+        ticks_of(&fixed),
+        want,
+        "every other chunk's ticks, the last ones too"
+    );
+    assert_eq!(*want.last().unwrap(), 999);
+}
+
+#[test]
+fn recovered_never_writes_over_its_input() {
+    let (path, _) = chunked_log("self-whole.mcap");
+    let bad = with_bit_flipped_in_chunk(&path, 1, "self-bad.mcap");
+    let before = std::fs::read(&bad).unwrap();
+    let dir = out_dir("replay");
+    let link = dir.join("self-link.mcap");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&bad, &link).unwrap();
+    let hard = dir.join("self-hard.mcap");
+    let _ = std::fs::remove_file(&hard);
+    std::fs::hard_link(&bad, &hard).unwrap();
+    let dotted = dir.join(".").join("self-bad.mcap");
+    for out in [&bad, &link, &hard, &dotted] {
+        let res = bbr(&[
+            "replay",
+            bad.to_str().unwrap(),
+            "--recovered",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&res.stderr);
+        assert_eq!(res.status.code(), Some(2), "{}: {err}", out.display());
+        assert!(
+            err.contains("--recovered") && err.contains("self-bad.mcap"),
+            "{err}"
+        );
+        assert_eq!(
+            std::fs::read(&bad).unwrap(),
+            before,
+            "{} left alone",
+            out.display()
+        );
+    }
 }

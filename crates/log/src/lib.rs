@@ -21,9 +21,11 @@ pub mod header;
 pub mod json_schema;
 pub mod messages;
 pub mod read;
+pub mod verify;
 pub mod writer;
 
 pub use crate::json_schema::LogError;
 pub use header::LogHeader;
-pub use read::{LogFile, ReadError, RecoverError, Recovery, write_recovered};
+pub use read::{BadChunk, LogFile, ReadError, RecoverError, Recovery, write_recovered};
+pub use verify::FileCounts;
 pub use writer::{LogWriter, WriterStats};

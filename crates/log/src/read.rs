@@ -10,6 +10,7 @@
 
 use super::header::{HEADER_METADATA, LogHeader, STATS_METADATA};
 use super::messages::{DecodeError, Fields, TOPICS, TickParts};
+use super::verify::FileCounts;
 use bbr_robot::loop_record::LoopRecord;
 use mcap::records::Record;
 use std::collections::{BTreeMap, HashMap};
@@ -91,6 +92,34 @@ pub struct Recovery {
     /// The end metadata (`bbr.log_stats`: records, dropped, messages per
     /// topic), on a complete file.
     pub end_stats: Option<BTreeMap<String, String>>,
+    /// Messages read per topic (the log's own topics only).
+    pub messages_per_topic: BTreeMap<String, u64>,
+    /// The chunks that did not read, skipped.
+    pub bad_chunks: Vec<BadChunk>,
+    /// What the file says it holds (a complete file with a summary).
+    pub in_file: Option<FileCounts>,
+    /// Why the summary of a complete file does not read.
+    pub summary_error: Option<String>,
+}
+
+impl Recovery {
+    /// Why this read is not the whole log (empty: it is): see
+    /// [`super::verify::problems`].
+    pub fn problems(&self) -> Vec<String> {
+        super::verify::problems(self)
+    }
+}
+
+/// A chunk that did not read (its CRC, its compression or its records).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BadChunk {
+    /// Its place among the file's chunks, from 0.
+    pub index: u64,
+    /// Where its record starts in the file \[bytes\] (known when read by
+    /// the summary's index).
+    pub offset: Option<u64>,
+    /// What the reader said.
+    pub reason: String,
 }
 
 /// A log file in memory, its header read.
@@ -187,151 +216,265 @@ impl LogFile {
     }
 
     /// Calls `on_record` with every tick's record, in the file's order,
-    /// from the complete chunks; stops at the first record that does not
-    /// read (a cut file) and says how far it got.
+    /// from the chunks that read; says how far it got and what it skipped.
+    ///
+    /// A complete file is read by its summary's chunk index, so that a
+    /// chunk that does not read (its CRC, its compression) is skipped and
+    /// the chunks after it are still read; the file's own counts
+    /// ([`FileCounts`]) are kept beside what was read for
+    /// [`super::verify::problems`]. A file cut short (or whose summary does
+    /// not read) is read record by record: a bad chunk is skipped, and the
+    /// read stops at the first record that does not parse (the cut).
     pub fn for_each_record(
         &self,
         mut on_record: impl FnMut(&LoopRecord),
     ) -> Result<Recovery, ReadError> {
-        let path = &self.path;
         let bytes = &self.bytes;
-        let mut rec = Recovery {
-            complete: mcap::read::footer(bytes).is_ok() && bytes.ends_with(mcap::MAGIC),
-            file_bytes: bytes.len() as u64,
-            ..Recovery::default()
+        let mut ticks = Ticks {
+            path: &self.path,
+            channels: HashMap::new(),
+            current: None,
+            rec: Recovery {
+                complete: mcap::read::footer(bytes).is_ok() && bytes.ends_with(mcap::MAGIC),
+                file_bytes: bytes.len() as u64,
+                ..Recovery::default()
+            },
+            messages: Vec::new(),
         };
-        // Channel id → index in TOPICS (None: a channel of another kind).
-        let mut channels: HashMap<u16, Option<usize>> = HashMap::new();
-        let mut current: Option<(u64, TickParts)> = None;
-        let reader = mcap::read::LinearReader::new_with_options(
-            bytes,
+        let summary = if ticks.rec.complete {
+            match mcap::Summary::read(bytes) {
+                Ok(s) => s,
+                Err(e) => {
+                    ticks.rec.summary_error = Some(e.to_string());
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        match summary {
+            Some(s) if !s.chunk_indexes.is_empty() => {
+                ticks.rec.in_file = Some(FileCounts::read(bytes, &s));
+                ticks.rec.end_stats = s
+                    .metadata_indexes
+                    .iter()
+                    .filter(|i| i.name == STATS_METADATA)
+                    .find_map(|i| mcap::read::metadata(bytes, i).ok())
+                    .map(|m| m.metadata);
+                for (id, c) in &s.channels {
+                    ticks.define(*id, &c.topic);
+                }
+                let mut indexes = s.chunk_indexes.clone();
+                indexes.sort_by_key(|i| i.chunk_start_offset);
+                for (k, index) in indexes.iter().enumerate() {
+                    let offset = Some(index.chunk_start_offset);
+                    match chunk_at(bytes, index) {
+                        Ok((header, data)) => {
+                            ticks.chunk(k as u64, offset, header, data, &mut on_record)?;
+                        }
+                        Err(reason) => ticks.rec.bad_chunks.push(BadChunk {
+                            index: k as u64,
+                            offset,
+                            reason,
+                        }),
+                    }
+                }
+            }
+            other => {
+                if let Some(s) = &other {
+                    ticks.rec.in_file = Some(FileCounts::read(bytes, s));
+                }
+                self.read_linearly(&mut ticks, &mut on_record)?;
+            }
+        }
+        Ok(ticks.rec)
+    }
+
+    /// Reads record by record, from the start, as far as the records parse.
+    fn read_linearly(
+        &self,
+        ticks: &mut Ticks<'_>,
+        on_record: &mut dyn FnMut(&LoopRecord),
+    ) -> Result<(), ReadError> {
+        let mut reader = mcap::read::LinearReader::new_with_options(
+            &self.bytes,
             mcap::read::Options::IgnoreEndMagic.into(),
         )
         .map_err(|e| ReadError::NotMcap {
-            path: path.clone(),
+            path: self.path.clone(),
             message: e.to_string(),
         })?;
-        let structure = |message: String| ReadError::Structure {
-            path: path.clone(),
-            message,
-        };
-        let finish_tick = |current: &mut Option<(u64, TickParts)>,
-                           rec: &mut Recovery,
-                           on_record: &mut dyn FnMut(&LoopRecord)|
-         -> Result<(), ReadError> {
-            if let Some((tick, parts)) = current.take() {
-                let r = parts.finish(tick).map_err(|missing| ReadError::Structure {
-                    path: path.clone(),
-                    message: format!("tick {tick} has no {missing} message"),
-                })?;
-                rec.records += 1;
-                rec.first_t_ns.get_or_insert(r.t_ns);
-                rec.last_t_ns = Some(r.t_ns);
-                on_record(&r);
-            }
-            Ok(())
-        };
-        let mut chunk_messages = Vec::new();
-        let mut records_iter = reader;
+        let mut k = 0u64;
         loop {
-            let record = match records_iter.next() {
+            let record = match reader.next() {
                 None => break,
                 Some(Ok(r)) => r,
                 Some(Err(e)) => {
-                    if !rec.complete {
-                        rec.stopped_by = Some(e.to_string());
-                    } else {
-                        return Err(ReadError::NotMcap {
-                            path: path.clone(),
-                            message: e.to_string(),
-                        });
-                    }
+                    ticks.rec.stopped_by = Some(e.to_string());
                     break;
                 }
             };
             match record {
-                Record::Channel(c) => {
-                    channels.insert(c.id, TOPICS.iter().position(|t| *t == c.topic));
-                }
+                Record::Channel(c) => ticks.define(c.id, &c.topic),
                 Record::Metadata(m) if m.name == STATS_METADATA => {
-                    rec.end_stats = Some(m.metadata);
+                    ticks.rec.end_stats = Some(m.metadata);
                 }
                 Record::DataEnd(_) => break,
                 Record::Chunk { header, data } => {
-                    // A chunk counts whole or not at all.
-                    chunk_messages.clear();
-                    let inner = match mcap::read::ChunkReader::new(header, &data) {
-                        Ok(r) => r,
-                        Err(e) => {
-                            rec.stopped_by = Some(format!("a chunk does not read: {e}"));
-                            break;
-                        }
-                    };
-                    let mut bad = None;
-                    for r in inner {
-                        match r {
-                            Ok(Record::Channel(c)) => {
-                                channels.insert(c.id, TOPICS.iter().position(|t| *t == c.topic));
-                            }
-                            Ok(Record::Message { header, data }) => {
-                                chunk_messages.push((header, data.into_owned()));
-                            }
-                            Ok(_) => {}
-                            Err(e) => {
-                                bad = Some(e);
-                                break;
-                            }
-                        }
-                    }
-                    if let Some(e) = bad {
-                        rec.stopped_by = Some(format!("a chunk does not decompress: {e}"));
-                        break;
-                    }
-                    rec.chunks += 1;
-                    for (h, data) in &chunk_messages {
-                        rec.messages += 1;
-                        let index = channels.get(&h.channel_id).ok_or_else(|| {
-                            structure(format!(
-                                "a message (sequence {}) on channel {} that was never defined",
-                                h.sequence, h.channel_id
-                            ))
-                        })?;
-                        let Some(index) = *index else { continue };
-                        let topic = TOPICS[index];
-                        let value: serde_json::Value =
-                            serde_json::from_slice(data).map_err(|e| {
-                                structure(format!(
-                                    "a {topic} message (sequence {}) is not JSON: {e}",
-                                    h.sequence
-                                ))
-                            })?;
-                        let fields = Fields::new(topic, u64::from(h.sequence), &value).map_err(
-                            |source| ReadError::Message {
-                                path: path.clone(),
-                                source,
-                            },
-                        )?;
-                        let tick = fields.tick();
-                        if current.as_ref().is_some_and(|(t, _)| *t != tick) {
-                            finish_tick(&mut current, &mut rec, &mut on_record)?;
-                        }
-                        let (_, parts) =
-                            current.get_or_insert_with(|| (tick, TickParts::default()));
-                        parts.add(index, h.log_time, &fields).map_err(|source| {
-                            ReadError::Message {
-                                path: path.clone(),
-                                source,
-                            }
-                        })?;
-                    }
-                    // Every chunk holds whole ticks (the writer ends chunks
-                    // between records only).
-                    finish_tick(&mut current, &mut rec, &mut on_record)?;
+                    ticks.chunk(k, None, header, &data, on_record)?;
+                    k += 1;
                 }
                 _ => {}
             }
         }
-        Ok(rec)
+        Ok(())
+    }
+}
+
+/// The chunk record that `index` points at, parsed (not decompressed).
+fn chunk_at<'a>(
+    bytes: &'a [u8],
+    index: &mcap::records::ChunkIndex,
+) -> Result<(mcap::records::ChunkHeader, &'a [u8]), String> {
+    let start = usize::try_from(index.chunk_start_offset).map_err(|e| e.to_string())?;
+    let end = usize::try_from(index.chunk_start_offset.saturating_add(index.chunk_length))
+        .map_err(|e| e.to_string())?;
+    // The opcode and the record's length come before its body.
+    let body = bytes
+        .get(start.saturating_add(9)..end)
+        .filter(|_| bytes.get(start) == Some(&mcap::records::op::CHUNK))
+        .ok_or_else(|| "the chunk index points outside the file or at no chunk".to_string())?;
+    match mcap::parse_record(mcap::records::op::CHUNK, body) {
+        Ok(Record::Chunk {
+            header,
+            data: std::borrow::Cow::Borrowed(data),
+        }) => Ok((header, data)),
+        Ok(_) => Err("the chunk index points at no chunk".to_string()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// The records being rebuilt from a file's chunks.
+struct Ticks<'a> {
+    path: &'a Path,
+    /// Channel id → index in TOPICS (None: a channel of another kind).
+    channels: HashMap<u16, Option<usize>>,
+    current: Option<(u64, TickParts)>,
+    rec: Recovery,
+    /// The messages of the chunk being read.
+    messages: Vec<(mcap::records::MessageHeader, Vec<u8>)>,
+}
+
+impl Ticks<'_> {
+    fn define(&mut self, id: u16, topic: &str) {
+        self.channels
+            .insert(id, TOPICS.iter().position(|t| *t == topic));
+    }
+
+    fn structure(&self, message: String) -> ReadError {
+        ReadError::Structure {
+            path: self.path.to_path_buf(),
+            message,
+        }
+    }
+
+    fn finish_tick(&mut self, on_record: &mut dyn FnMut(&LoopRecord)) -> Result<(), ReadError> {
+        if let Some((tick, parts)) = self.current.take() {
+            let r = parts.finish(tick).map_err(|missing| {
+                self.structure(format!("tick {tick} has no {missing} message"))
+            })?;
+            self.rec.records += 1;
+            self.rec.first_t_ns.get_or_insert(r.t_ns);
+            self.rec.last_t_ns = Some(r.t_ns);
+            on_record(&r);
+        }
+        Ok(())
+    }
+
+    /// Chunk `k` (at `offset`): its ticks whole, or, when it does not
+    /// decompress or fails its CRC, none of them (counted as a bad chunk).
+    fn chunk(
+        &mut self,
+        k: u64,
+        offset: Option<u64>,
+        header: mcap::records::ChunkHeader,
+        data: &[u8],
+        on_record: &mut dyn FnMut(&LoopRecord),
+    ) -> Result<(), ReadError> {
+        self.messages.clear();
+        let bad = |reason: String, rec: &mut Recovery| {
+            rec.bad_chunks.push(BadChunk {
+                index: k,
+                offset,
+                reason,
+            });
+        };
+        let inner = match mcap::read::ChunkReader::new(header, data) {
+            Ok(r) => r,
+            Err(e) => {
+                bad(e.to_string(), &mut self.rec);
+                return Ok(());
+            }
+        };
+        for r in inner {
+            match r {
+                Ok(Record::Channel(c)) => self.define(c.id, &c.topic),
+                Ok(Record::Message { header, data }) => {
+                    self.messages.push((header, data.into_owned()));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    bad(e.to_string(), &mut self.rec);
+                    return Ok(());
+                }
+            }
+        }
+        self.rec.chunks += 1;
+        let messages = std::mem::take(&mut self.messages);
+        for (h, data) in &messages {
+            self.rec.messages += 1;
+            let index = *self.channels.get(&h.channel_id).ok_or_else(|| {
+                self.structure(format!(
+                    "a message (sequence {}) on channel {} that was never defined",
+                    h.sequence, h.channel_id
+                ))
+            })?;
+            let Some(index) = index else { continue };
+            let topic = TOPICS[index];
+            *self
+                .rec
+                .messages_per_topic
+                .entry(topic.to_string())
+                .or_default() += 1;
+            let value: serde_json::Value = serde_json::from_slice(data).map_err(|e| {
+                self.structure(format!(
+                    "a {topic} message (sequence {}) is not JSON: {e}",
+                    h.sequence
+                ))
+            })?;
+            let message = |source| ReadError::Message {
+                path: self.path.to_path_buf(),
+                source,
+            };
+            let fields = Fields::new(topic, u64::from(h.sequence), &value).map_err(message)?;
+            let tick = fields.tick();
+            if self.current.as_ref().is_some_and(|(t, _)| *t != tick) {
+                self.finish_tick(on_record)?;
+            }
+            let (_, parts) = self
+                .current
+                .get_or_insert_with(|| (tick, TickParts::default()));
+            parts
+                .add(index, h.log_time, &fields)
+                .map_err(|source| ReadError::Message {
+                    path: self.path.to_path_buf(),
+                    source,
+                })?;
+        }
+        self.messages = messages;
+        // Every chunk holds whole ticks (the writer ends chunks between
+        // records only).
+        self.finish_tick(on_record)
     }
 }
 
@@ -344,14 +487,39 @@ pub enum RecoverError {
     /// The output cannot be written.
     #[error(transparent)]
     Write(#[from] super::LogError),
+    /// The output is the input (the same file, by its device and inode:
+    /// the same path, a link or a symbolic link to it).
+    #[error("refusing to write the recovered log to {output}: it is the log being read, {input}")]
+    SameFile {
+        /// The log read.
+        input: PathBuf,
+        /// The output asked for.
+        output: PathBuf,
+    },
 }
 
-/// Writes what `log` holds (every record of its complete chunks, see
-/// [`LogFile::for_each_record`]) to a new, complete log at `out`: the same
-/// header, the same messages (the encoding is deterministic), a summary
-/// and a footer, so that indexed readers open it. The end metadata's
-/// `dropped` is the last record's `log_dropped`.
+/// Whether `a` and `b` are the same existing file (device and inode).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Writes what `log` holds (every record of the chunks that read, see
+/// [`LogFile::for_each_record`]: a bad chunk is skipped, the chunks after
+/// it kept) to a new, complete log at `out`: the same header, the same
+/// messages (the encoding is deterministic), a summary and a footer, so
+/// that indexed readers open it. The end metadata's `dropped` is the last
+/// record's `log_dropped`. Refuses an `out` that is the log's own file.
 pub fn write_recovered(log: &LogFile, out: &Path) -> Result<Recovery, RecoverError> {
+    if same_file(log.path(), out) {
+        return Err(RecoverError::SameFile {
+            input: log.path().to_path_buf(),
+            output: out.to_path_buf(),
+        });
+    }
     let mut writer = super::LogWriter::create(out, log.header(), false)?;
     if let Some(zero) = log.loop_zero_utc_ns() {
         writer.set_loop_zero_utc_ns(zero);

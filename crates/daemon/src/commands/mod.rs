@@ -47,7 +47,7 @@ pub enum Command {
     Config(config_check::ConfigCommand),
     /// Plays the simulated robot's IMU board and motor drivers on pseudo-terminals, in real time.
     VirtualRobot(Box<virtual_robot::VirtualRobotArgs>),
-    /// Runs the estimator and controller again on a daemon log's sensor data; exit 0 if identical.
+    /// Runs the estimator and controller again on a daemon log's sensor data; exit 0 if identical and the whole file read, 3 if what was read is not the whole log.
     Replay(replay::ReplayArgs),
     /// A running daemon's telemetry, live (iceoryx2 shared memory).
     Telemetry(telemetry::TelemetryArgs),

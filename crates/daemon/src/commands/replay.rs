@@ -2,14 +2,19 @@
 //! daemon log's sensor data and says whether the commands come out
 //! identical (they must, for the same build and config).
 //!
-//! Exit status: 0 identical, 1 not (a field differs, or ticks are missing),
-//! 2 the file cannot be replayed (unreadable, not a daemon log, a header
-//! key or a message field missing: the error names the file and what is
-//! missing). A file cut short (a killed daemon) is replayed as far as its
-//! complete chunks go, and the output says so; `--recovered OUT.mcap`
-//! also writes those chunks' ticks to a complete file.
+//! Exit status: 0 identical (and the whole file read: every count the file
+//! carries matches what was read), 1 not (a field differs, or ticks are
+//! missing), 2 the file cannot be replayed (unreadable, not a daemon log, a
+//! header key or a message field missing: the error names the file and
+//! what is missing), 3 not verified: what was read is identical but is not
+//! the whole log (a chunk that does not read, a file cut short, counts that
+//! differ from the file's summary or `bbr.log_stats`, no tick at all); the
+//! output prints the ticks read and the ticks in the file. A file cut short
+//! (a killed daemon) is replayed as far as its complete chunks go, and a
+//! bad chunk is skipped; `--recovered OUT.mcap` also writes the ticks of
+//! the chunks that read to a complete file (never over the log itself).
 
-use crate::runtime::replay::{FileReplay, replay_file};
+use crate::runtime::replay::{FileReplay, ReplayVerdict, replay_file};
 use anyhow::{Context, Result};
 use bbr_log::{LogFile, RecoverError, write_recovered};
 use clap::Args;
@@ -18,8 +23,24 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The exit status of each verdict.
+const fn exit_code(v: ReplayVerdict) -> u8 {
+    match v {
+        ReplayVerdict::Identical => 0,
+        ReplayVerdict::Different => 1,
+        ReplayVerdict::Unverified => 3,
+    }
+}
+
 /// `bbr replay` arguments.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Exit status: 0 identical, the whole file read (its summary's and \
+bbr.log_stats' counts match what was read); 1 a tick differs or ticks are missing; 2 the file \
+cannot be replayed (the error names the file and what is missing); 3 not verified: what was \
+read is identical but is not the whole log (a bad chunk, a file cut short, counts that differ \
+from the file's, no tick)."
+)]
 pub struct ReplayArgs {
     /// The daemon's MCAP log.
     pub file: PathBuf,
@@ -27,8 +48,8 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub summary_json: Option<String>,
     /// Also write what the file holds to a new, complete MCAP file (for a
-    /// log cut short by a kill: every complete chunk's ticks, with a
-    /// summary and footer).
+    /// log cut short by a kill or with a bad chunk: the ticks of every
+    /// chunk that reads, with a summary and footer); never the log itself.
     #[arg(long, value_name = "OUT.mcap")]
     pub recovered: Option<PathBuf>,
 }
@@ -38,9 +59,14 @@ pub struct ReplayArgs {
 struct Summary<'a> {
     file: String,
     identical: bool,
+    verdict: ReplayVerdict,
+    problems: Vec<String>,
     complete_file: bool,
     chunks: u64,
+    chunks_in_file: Option<u64>,
+    bad_chunks: u64,
     records: u64,
+    records_in_file: Option<u64>,
     first_t_ns: Option<u64>,
     last_t_ns: Option<u64>,
     stopped_by: Option<&'a str>,
@@ -62,7 +88,7 @@ fn print(args: &ReplayArgs, r: &FileReplay) {
         r.header.choices.estimator.name()
     );
     if rec.complete {
-        println!("  file:      complete, {} chunks", rec.chunks);
+        println!("  file:      complete, {} chunks read", rec.chunks);
     } else {
         println!(
             "  file:      cut short (no footer): recovered {} complete chunks, {} messages, {} ticks{}",
@@ -92,7 +118,27 @@ fn print(args: &ReplayArgs, r: &FileReplay) {
             g.expected, g.found
         );
     }
+    let in_file = rec.in_file.as_ref();
+    println!(
+        "  read:      {} ticks of {} in the file, {} chunks of {}, {} messages of {}",
+        rec.records,
+        in_file
+            .and_then(|c| c.records)
+            .map_or_else(|| "an unknown number".to_string(), |n| n.to_string()),
+        rec.chunks,
+        in_file.map_or_else(|| "?".to_string(), |c| c.chunks.to_string()),
+        rec.messages,
+        in_file.map_or_else(|| "?".to_string(), |c| c.messages.to_string()),
+    );
+    let problems = r.problems();
+    for p in &problems {
+        println!("  NOT WHOLE: {p}");
+    }
     match &rep.first_mismatch {
+        None if !problems.is_empty() => println!(
+            "  result:    NOT VERIFIED: the {} ticks read are identical, but they are not the whole log",
+            rep.ticks_compared
+        ),
         None if rep.gap.is_none() => println!("  result:    identical"),
         None => println!("  result:    identical up to the gap"),
         Some(m) => {
@@ -110,10 +156,15 @@ fn write_json(args: &ReplayArgs, r: &FileReplay) -> Result<()> {
     };
     let s = Summary {
         file: args.file.display().to_string(),
-        identical: r.report.identical(),
+        identical: r.verdict() == ReplayVerdict::Identical,
+        verdict: r.verdict(),
+        problems: r.problems(),
         complete_file: r.recovery.complete,
         chunks: r.recovery.chunks,
+        chunks_in_file: r.recovery.in_file.as_ref().map(|c| c.chunks),
+        bad_chunks: r.recovery.bad_chunks.len() as u64,
         records: r.recovery.records,
+        records_in_file: r.recovery.in_file.as_ref().and_then(|c| c.records),
         first_t_ns: r.recovery.first_t_ns,
         last_t_ns: r.recovery.last_t_ns,
         stopped_by: r.recovery.stopped_by.as_deref(),
@@ -142,12 +193,17 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
         };
         match write_recovered(&log, out) {
             Ok(r) => eprintln!(
-                "bbr replay: wrote {} ticks ({} complete chunks of {}) to {}",
+                "bbr replay: wrote {} ticks ({} chunks of {} that read, {} skipped) to {}",
                 r.records,
                 r.chunks,
                 args.file.display(),
+                r.bad_chunks.len(),
                 out.display()
             ),
+            Err(e @ RecoverError::SameFile { .. }) => {
+                eprintln!("bbr replay: error: --recovered: {e}");
+                return Ok(ExitCode::from(2));
+            }
             Err(RecoverError::Read(e)) => {
                 eprintln!("bbr replay: error: {e}");
                 return Ok(ExitCode::from(2));
@@ -166,9 +222,5 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
         print(args, &r);
     }
     write_json(args, &r)?;
-    Ok(if r.report.identical() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    Ok(ExitCode::from(exit_code(r.verdict())))
 }

@@ -332,6 +332,42 @@ pub struct FileReplay {
     pub report: ReplayReport,
 }
 
+/// What a replay of a file concludes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReplayVerdict {
+    /// The whole file was read (every count it carries matches, at least
+    /// one tick) and every tick came out identical.
+    Identical,
+    /// A tick differs, or ticks are missing between the ticks read.
+    Different,
+    /// What was read is identical, but it is not the whole log: a chunk
+    /// did not read, the file is cut short, its counts differ from what
+    /// was read, or it holds no tick.
+    Unverified,
+}
+
+impl FileReplay {
+    /// Why what was read is not the whole log (empty: it is).
+    pub fn problems(&self) -> Vec<String> {
+        self.recovery.problems()
+    }
+
+    /// The conclusion: a difference found in the ticks read comes first,
+    /// then a file that was not read whole, then missing ticks.
+    pub fn verdict(&self) -> ReplayVerdict {
+        if self.report.ticks_mismatched > 0 {
+            ReplayVerdict::Different
+        } else if !self.problems().is_empty() {
+            ReplayVerdict::Unverified
+        } else if self.report.gap.is_some() {
+            ReplayVerdict::Different
+        } else {
+            ReplayVerdict::Identical
+        }
+    }
+}
+
 /// Replays the log at `path`.
 pub fn replay_file(path: &std::path::Path) -> Result<FileReplay, ReplayError> {
     let log = LogFile::open(path)?;
