@@ -28,7 +28,9 @@
 //! It knows no control law: a torque command goes out as it came in.
 
 pub mod config;
+pub mod encoder_counts;
 pub mod error;
+pub mod imu_range;
 pub mod link;
 pub mod motors;
 pub mod odrive;

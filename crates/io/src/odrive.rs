@@ -757,7 +757,7 @@ impl Backend {
                 self.seq = self.seq.wrapping_add(1);
                 self.tracker.observe_time(at, &mut self.counters);
                 self.tx.write(Some(reading));
-                self.shared.frame_received(at);
+                self.shared.data_received(at);
             }
             self.shared.publish(&self.counters);
             self.shared.set_port_up(all_up);

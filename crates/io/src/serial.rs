@@ -7,8 +7,9 @@
 
 use crate::config::{ImuConfig, MotorBoardConfig, SerialPortConfig};
 use crate::decoder::Decoder;
+use crate::encoder_counts::CountUnwrapper;
 use crate::error::IoError;
-use crate::link::{LinkCounters, LinkHealth, LinkShared, SequenceTracker};
+use crate::link::{LinkCounters, LinkHealth, LinkShared, Sequence, SequenceTracker};
 use crate::protocol::{
     CommandMode, Frame, FrameError, Heartbeat, MAX_WIRE_LEN, MotorCommand, Payload,
 };
@@ -164,11 +165,34 @@ fn count_error(c: &mut LinkCounters, e: &FrameError) {
     }
 }
 
+/// What a framed link's handler made of a good frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Taken {
+    /// Fresh data, handed to the loop.
+    Data,
+    /// A frame that carries no data (a heartbeat): the sender is alive.
+    Alive,
+    /// Of this link's kind, but its values cannot have been measured:
+    /// dropped, counted as out of range (the link is alive, not fresh).
+    OutOfRange,
+    /// Of a kind this link does not use.
+    NotMine,
+}
+
 /// What a framed link does with the good frames of its kind.
 trait FrameHandler {
-    /// Takes a good frame; returns whether it was of a kind this link uses
-    /// (heartbeats are handled before).
-    fn on_frame(&mut self, frame: &Frame, at: Instant, c: &mut LinkCounters) -> bool;
+    /// Takes a good frame that passed the sequence check (heartbeats are
+    /// handled before); `restart` says the sender has just restarted.
+    fn on_frame(
+        &mut self,
+        frame: &Frame,
+        restart: bool,
+        at: Instant,
+        c: &mut LinkCounters,
+    ) -> Taken;
+    /// The port was reopened: what came before may be from another run of
+    /// the sender.
+    fn reopened(&mut self) {}
 }
 
 struct ImuHandler {
@@ -176,10 +200,14 @@ struct ImuHandler {
 }
 
 impl FrameHandler for ImuHandler {
-    fn on_frame(&mut self, frame: &Frame, at: Instant, c: &mut LinkCounters) -> bool {
+    fn on_frame(&mut self, frame: &Frame, _: bool, at: Instant, c: &mut LinkCounters) -> Taken {
         let Payload::ImuSample(sample) = frame.payload else {
-            return false;
+            return Taken::NotMine;
         };
+        if !crate::imu_range::plausible(&sample) {
+            c.out_of_range += 1;
+            return Taken::OutOfRange;
+        }
         let reading = ImuReading {
             seq: frame.seq,
             device_time_us: frame.device_time_us,
@@ -189,32 +217,48 @@ impl FrameHandler for ImuHandler {
         if self.tx.push(reading).is_err() {
             c.queue_full += 1;
         }
-        true
+        Taken::Data
     }
 }
 
 struct BoardHandler {
     tx: FeedbackOutbox,
     rad_per_count: f64,
+    counts: CountUnwrapper,
 }
 
 impl FrameHandler for BoardHandler {
-    fn on_frame(&mut self, frame: &Frame, at: Instant, _: &mut LinkCounters) -> bool {
+    fn on_frame(
+        &mut self,
+        frame: &Frame,
+        restart: bool,
+        at: Instant,
+        _: &mut LinkCounters,
+    ) -> Taken {
         let Payload::MotorFeedback(fb) = frame.payload else {
-            return false;
+            return Taken::NotMine;
         };
+        if restart {
+            // The board's counts start again from 0: no odometry jump.
+            self.counts.rebase();
+        }
+        let total = self.counts.update(fb.encoder_counts);
         let reading = MotorReading {
             seq: frame.seq,
             device_time_us: Some(frame.device_time_us),
             received_at: at,
-            wheel_angle_rad: fb.encoder_counts.map(|n| f64::from(n) * self.rad_per_count),
+            wheel_angle_rad: total.map(|n| n as f64 * self.rad_per_count),
             wheel_velocity_rad_s: fb.velocity_rad_s,
             current_a: Some(fb.current_a),
             wheel_faults: [fb.motor_faults(0), fb.motor_faults(1), fb.motor_faults(2)],
             board_faults: fb.board_faults(),
         };
         self.tx.write(Some(reading));
-        true
+        Taken::Data
+    }
+
+    fn reopened(&mut self) {
+        self.counts.rebase();
     }
 }
 
@@ -304,17 +348,28 @@ impl<H: FrameHandler> FramedLink<H> {
                 None => {}
                 Some(Ok(frame)) => {
                     counters.frames_ok += 1;
-                    tracker.observe(frame.seq, at, counters);
-                    let used = if let Payload::Heartbeat(hb) = frame.payload {
-                        shared.heartbeat_received(hb.status);
-                        true
-                    } else {
-                        handler.on_frame(&frame, at, counters)
-                    };
-                    if used {
+                    let sequence = tracker.observe(frame.seq, frame.device_time_us, at, counters);
+                    if sequence == Sequence::Stale {
+                        // Seen already, or older than what was: not taken.
+                        // The sender is alive, but this is no fresh data.
                         shared.frame_received(at);
+                        continue;
+                    }
+                    let restart = sequence == Sequence::Restart;
+                    if restart {
+                        warn!(path = %cfg.path, seq = frame.seq, "the board restarted (its sequence numbers and clock began again)");
+                    }
+                    let taken = if let Payload::Heartbeat(hb) = frame.payload {
+                        shared.heartbeat_received(hb.status);
+                        // Heartbeats alone do not keep the link fresh.
+                        Taken::Alive
                     } else {
-                        counters.unexpected += 1;
+                        handler.on_frame(&frame, restart, at, counters)
+                    };
+                    match taken {
+                        Taken::Data => shared.data_received(at),
+                        Taken::Alive | Taken::OutOfRange => shared.frame_received(at),
+                        Taken::NotMine => counters.unexpected += 1,
                     }
                 }
                 Some(Err(e)) => {
@@ -390,6 +445,7 @@ impl<H: FrameHandler> FramedLink<H> {
             self.counters.reopens += 1;
             self.decoder.reset();
             self.tracker.reset();
+            self.handler.reopened();
             self.shared.publish(&self.counters);
             self.shared.set_port_up(true);
         }
@@ -516,6 +572,7 @@ impl MotorLink {
                     handler: BoardHandler {
                         tx: fb_tx,
                         rad_per_count,
+                        counts: CountUnwrapper::default(),
                     },
                     tx: Some(BoardTx {
                         rx: cmd_rx,

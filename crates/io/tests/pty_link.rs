@@ -469,3 +469,247 @@ fn motor_board_commands_out_feedback_in() {
     assert_eq!(last.enable, 0);
     assert_eq!(last.setpoint, [0.0; 3]);
 }
+
+/// Writes each frame of `frames` at its time after the start (a fake
+/// board on its own thread); returns the pty when done.
+fn play(mut p: Pty, frames: Vec<(Duration, Frame)>) -> std::thread::JoinHandle<Pty> {
+    std::thread::spawn(move || {
+        let t0 = Instant::now();
+        for (due, f) in frames {
+            if let Some(d) = (t0 + due).checked_duration_since(Instant::now()) {
+                std::thread::sleep(d);
+            }
+            p.master.write_all(&wire(&f)).unwrap();
+        }
+        p
+    })
+}
+
+fn heartbeat(seq: u16, device_time_us: u32) -> Frame {
+    Frame {
+        seq,
+        device_time_us,
+        payload: Payload::Heartbeat(Heartbeat {
+            status: 0,
+            rx_dropped: 0,
+        }),
+    }
+}
+
+fn feedback(seq: u16, device_time_us: u32, counts: [i32; 3]) -> Frame {
+    Frame {
+        seq,
+        device_time_us,
+        payload: Payload::MotorFeedback(MotorFeedback {
+            encoder_counts: counts,
+            velocity_rad_s: [0.0; 3],
+            current_a: [0.0; 3],
+            faults: 0,
+        }),
+    }
+}
+
+/// 20 data frames `data(k)` at 200 Hz (0 to 95 ms), then heartbeats
+/// only, every 20 ms for 400 ms.
+fn data_then_heartbeats(data: impl Fn(u16) -> Frame) -> Vec<(Duration, Frame)> {
+    let mut frames: Vec<(Duration, Frame)> = (0..20u16)
+        .map(|k| (Duration::from_millis(5 * u64::from(k)), data(k)))
+        .collect();
+    frames.extend((0..20u16).map(|k| {
+        (
+            Duration::from_millis(100 + 20 * u64::from(k)),
+            heartbeat(20 + k, 100_000 + 20_000 * u32::from(k)),
+        )
+    }));
+    frames
+}
+
+fn board_config(path: &str, timeout_ms: u64) -> MotorBoardConfig {
+    MotorBoardConfig {
+        port: SerialPortConfig::new(path, 460_800),
+        timeout_ms,
+        late_ms: None,
+        counts_per_rev: 4096,
+        heartbeat_ms: 20,
+    }
+}
+
+/// Polls `health` every 5 ms until `limit`: the first fault seen and when,
+/// after the start.
+fn first_fault(
+    limit: Duration,
+    health: impl Fn(Instant) -> bbr_io::LinkHealth,
+) -> Option<(Duration, LinkFault)> {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if let Some(f) = health(Instant::now()).fault {
+            return Some((t0.elapsed(), f));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    None
+}
+
+/// Plays [`data_then_heartbeats`] to a link with a 50 ms timeout and checks
+/// that the link goes stale (not silent) soon after the data stops.
+fn expect_stale_while_heartbeats_come(
+    p: Pty,
+    data: impl Fn(u16) -> Frame,
+    health: impl Fn(Instant) -> bbr_io::LinkHealth,
+) {
+    let board = play(p, data_then_heartbeats(data));
+    let seen = first_fault(Duration::from_millis(500), health);
+    let _p = board.join().unwrap();
+    let (at, fault) = seen.expect("a fault while only heartbeats came");
+    assert!(
+        matches!(fault, LinkFault::Stale { timeout_ms: 50, .. }),
+        "{fault:?}"
+    );
+    // The last data at 95 ms, the timeout 50 ms: seen by about 150 ms
+    // (the pty and the polling add a few ms).
+    assert!(at < Duration::from_millis(200), "seen after {at:?}");
+}
+
+#[test]
+fn an_imu_whose_samples_stop_while_heartbeats_go_on_is_stale() {
+    let p = pty();
+    let mut cfg = imu_config(&p.path, 64);
+    cfg.timeout_ms = 50;
+    cfg.late_ms = None;
+    let link = ImuLink::start(&cfg).unwrap();
+    // The board is alive, its sensor is not.
+    expect_stale_while_heartbeats_come(p, imu_frame, |now| link.health(now));
+    let h = link.health(Instant::now());
+    assert!(h.last_frame_at > h.last_data_at, "heartbeats kept coming");
+}
+
+#[test]
+fn a_motor_board_whose_feedback_stops_while_heartbeats_go_on_is_stale() {
+    let p = pty();
+    let link = MotorLink::start_board(&board_config(&p.path, 50)).unwrap();
+    expect_stale_while_heartbeats_come(
+        p,
+        |k| feedback(k, 5000 * u32::from(k), [0; 3]),
+        |now| link.health(now),
+    );
+}
+
+#[test]
+fn a_repeated_or_older_sample_is_dropped_counted_and_not_fresh() {
+    let mut p = pty();
+    let mut cfg = imu_config(&p.path, 256);
+    cfg.timeout_ms = 50;
+    cfg.late_ms = None;
+    let mut link = ImuLink::start(&cfg).unwrap();
+    for k in 0..6 {
+        p.master.write_all(&wire(&imu_frame(k))).unwrap();
+    }
+    // Sample 5 over and over (a board stuck on its last sample), and an
+    // older one (2) whose clock runs on: neither is fresh data.
+    let mut frames: Vec<(Duration, Frame)> = (0..40u64)
+        .map(|k| (Duration::from_millis(5 * k), imu_frame(5)))
+        .collect();
+    let mut older = imu_frame(2);
+    older.device_time_us = 10_000_000;
+    frames.push((Duration::from_millis(200), older));
+    let board = play(p, frames);
+    let seen = first_fault(Duration::from_millis(400), |now| link.health(now));
+    let _p = board.join().unwrap();
+    let (_, fault) = seen.expect("the stuck board is a fault");
+    assert!(matches!(fault, LinkFault::Stale { .. }), "{fault:?}");
+    assert!(wait_until(Duration::from_secs(2), || {
+        link.health(Instant::now()).counters.frames_ok == 6 + 41
+    }));
+    let mut out = [ImuReading::default(); 64];
+    let n = link.drain(&mut out);
+    let seqs: Vec<u16> = out[..n].iter().map(|r| r.seq).collect();
+    assert_eq!(seqs, (0..6).collect::<Vec<_>>(), "each sample once");
+    let c = link.health(Instant::now()).counters;
+    assert_eq!(c.stale_sequence, 41);
+    assert_eq!(c.restarts, 0);
+}
+
+#[test]
+fn encoder_counts_unwrap_across_the_i32_wrap() {
+    let mut p = pty();
+    let mut link = MotorLink::start_board(&board_config(&p.path, 500)).unwrap();
+    let k = std::f64::consts::TAU / 4096.0;
+    let start = i32::MAX - 45;
+    let mut angles = Vec::new();
+    for step in 0..6u16 {
+        // Wheel 1 forward 20 counts a frame, wheel 3 backward, over the wrap.
+        let n = start.wrapping_add(20 * i32::from(step));
+        let f = feedback(step, 5000 * u32::from(step), [n, 7, n.wrapping_neg()]);
+        p.master.write_all(&wire(&f)).unwrap();
+        assert!(wait_until(Duration::from_secs(2), || {
+            link.latest().is_some_and(|r| r.seq == step)
+        }));
+        angles.push(link.latest().unwrap().wheel_angle_rad);
+    }
+    for (step, a) in angles.iter().enumerate() {
+        let want = f64::from(start) + 20.0 * step as f64;
+        assert!((a[0] - want * k).abs() < 1e-9, "step {step}: {a:?}");
+        assert!((a[2] + want * k).abs() < 1e-9, "step {step}: {a:?}");
+        assert_eq!(a[1], 7.0 * k);
+    }
+}
+
+#[test]
+fn a_motor_board_restart_is_detected_without_an_odometry_jump() {
+    let mut p = pty();
+    let mut link = MotorLink::start_board(&board_config(&p.path, 500)).unwrap();
+    let k = std::f64::consts::TAU / 4096.0;
+    let mut send_and_read = |f: Frame, p: &mut Pty| {
+        let seq = f.seq;
+        p.master.write_all(&wire(&f)).unwrap();
+        assert!(wait_until(Duration::from_secs(2), || {
+            link.latest().is_some_and(|r| r.seq == seq)
+        }));
+        link.latest().unwrap().wheel_angle_rad[0] / k
+    };
+    // 300 frames in: counts 3000, the board's clock at 1.5 s.
+    let before = send_and_read(feedback(300, 1_500_000, [3000, 0, 0]), &mut p);
+    assert!((before - 3000.0).abs() < 1e-9);
+    let after = send_and_read(feedback(301, 1_505_000, [3010, 0, 0]), &mut p);
+    assert!((after - 3010.0).abs() < 1e-9);
+    // It restarts: numbers, clock and counts from 0.
+    let restarted = send_and_read(feedback(0, 2000, [0, 0, 0]), &mut p);
+    assert!((restarted - 3010.0).abs() < 1e-9, "jumped to {restarted}");
+    let moved = send_and_read(feedback(1, 7000, [12, 0, 0]), &mut p);
+    assert!((moved - 3022.0).abs() < 1e-9, "{moved}");
+    let c = link.health(Instant::now()).counters;
+    assert_eq!((c.restarts, c.stale_sequence), (1, 0));
+}
+
+#[test]
+fn imu_samples_out_of_the_sensors_range_are_dropped_and_counted() {
+    let mut p = pty();
+    let mut link = ImuLink::start(&imu_config(&p.path, 64)).unwrap();
+    let bad = |seq: u16, change: &dyn Fn(&mut ImuSample)| {
+        let mut f = imu_frame(seq);
+        if let Payload::ImuSample(s) = &mut f.payload {
+            change(s);
+        }
+        f
+    };
+    let frames = [
+        imu_frame(0),
+        bad(1, &|s| s.gyro_rad_s[1] = 200.0),
+        bad(2, &|s| s.accel_m_s2[2] = -1000.0),
+        bad(3, &|s| s.averaged = 0),
+        // Not finite: not a range, the loop's to fault on (as a NaN is).
+        bad(4, &|s| s.gyro_rad_s[0] = f32::INFINITY),
+        imu_frame(5),
+    ];
+    for f in &frames {
+        p.master.write_all(&wire(f)).unwrap();
+    }
+    assert!(wait_until(Duration::from_secs(2), || {
+        link.health(Instant::now()).counters.frames_ok == 6
+    }));
+    let mut out = [ImuReading::default(); 8];
+    let n = link.drain(&mut out);
+    let seqs: Vec<u16> = out[..n].iter().map(|r| r.seq).collect();
+    assert_eq!(seqs, [0, 4, 5]);
+    assert_eq!(link.health(Instant::now()).counters.out_of_range, 3);
+}
