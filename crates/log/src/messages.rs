@@ -15,7 +15,7 @@
 //! | `/torques` | `bbr.Torques` | `tau_virtual_x..z`, `wheel_1..3` (allocated), `command_1..3` (after safety) \[N m\], `ramp`, `saturated`, `non_finite` |
 //! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null) |
 //! | `/loop_timing` | `bbr.LoopTiming` | `deadline_ns`, `wake_latency_ns`, `compute_ns`, `overran`, `missed_ticks`, `overruns`, `log_dropped` |
-//! | `/link` | `bbr.Link` | `silent_sensor`, `motor_fault_bits`, `currents_commanded_a`, `currents_measured_a` |
+//! | `/link` | `bbr.Link` | `silent_sensor`, `stale_sensor`, `motor_fault_bits`, `currents_commanded_a`, `currents_measured_a` |
 
 use crate::json_schema::{STATE_FIELDS, Timestamp, number, state_properties, tilt_rad};
 use bbr_core::control::{Reference, StateVector};
@@ -192,6 +192,7 @@ struct LinkMsg {
     timestamp: Timestamp,
     tick: u64,
     silent_sensor: Option<&'static str>,
+    stale_sensor: Option<&'static str>,
     motor_fault_bits: u32,
     currents_commanded_a: Option<[f64; 3]>,
     currents_measured_a: Option<[f64; 3]>,
@@ -203,6 +204,7 @@ fn fault_kind(f: Option<&FaultReason>) -> &'static str {
         None => "none",
         Some(FaultReason::TiltLimit { .. }) => "tilt_limit",
         Some(FaultReason::SensorSilent { .. }) => "sensor_silent",
+        Some(FaultReason::StaleData { .. }) => "stale_data",
         Some(FaultReason::MotorFault { .. }) => "motor_fault",
         Some(FaultReason::CurrentMismatch { .. }) => "current_mismatch",
         Some(FaultReason::NonFinite) => "non_finite",
@@ -328,6 +330,7 @@ pub(crate) fn encode(
             timestamp: ts,
             tick,
             silent_sensor: l.silent_sensor,
+            stale_sensor: l.stale_sensor,
             motor_fault_bits: l.motor_fault_bits,
             currents_commanded_a: l.currents_a.map(|(c, _)| c.into()),
             currents_measured_a: l.currents_a.map(|(_, m)| m.into()),
@@ -507,7 +510,7 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
         (
             "fault_kind",
             string(
-                "The fault's kind (none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak)",
+                "The fault's kind (none, tilt_limit, sensor_silent, stale_data, motor_fault, current_mismatch, non_finite, overrun_streak)",
             ),
         ),
         (
@@ -564,6 +567,13 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
             json!({
                 "type": ["string", "null"],
                 "description": "A sensor link silent past its timeout (imu, motors), or null"
+            }),
+        ),
+        (
+            "stale_sensor",
+            json!({
+                "type": ["string", "null"],
+                "description": "A sensor link whose frames come without fresh data past its timeout (imu, motors), or null"
             }),
         ),
         (
@@ -931,17 +941,24 @@ impl TickParts {
                 ))
             }
             7 => {
-                let silent_sensor = match f.get("silent_sensor")? {
-                    Value::Null => None,
-                    Value::String(s) => {
-                        Some(sensor_name(s).ok_or_else(|| f.err(format!("unknown sensor {s:?}")))?)
-                    }
-                    _ => return Err(f.err("`silent_sensor` is not a string or null".into())),
+                let sensor = |key: &str, v: &Value| match v {
+                    Value::Null => Ok(None),
+                    Value::String(s) => sensor_name(s)
+                        .map(Some)
+                        .ok_or_else(|| f.err(format!("`{key}`: unknown sensor {s:?}"))),
+                    _ => Err(f.err(format!("`{key}` is not a string or null"))),
+                };
+                let silent_sensor = sensor("silent_sensor", f.get("silent_sensor")?)?;
+                // Logs written before the freshness check have no such field.
+                let stale_sensor = match f.obj.get("stale_sensor") {
+                    Some(v) => sensor("stale_sensor", v)?,
+                    None => None,
                 };
                 let c = f.three_or_null("currents_commanded_a")?;
                 let m = f.three_or_null("currents_measured_a")?;
                 self.link = Some(LinkStatus {
                     silent_sensor,
+                    stale_sensor,
                     motor_fault_bits: u32::try_from(f.u64("motor_fault_bits")?)
                         .map_err(|e| f.err(format!("`motor_fault_bits`: {e}")))?,
                     currents_a: c.zip(m),
@@ -1010,6 +1027,12 @@ fn fault_of(f: &Fields<'_>, v: &Value) -> Result<FaultReason, DecodeError> {
         "sensor_silent" => {
             let s = g.str("sensor")?;
             FaultReason::SensorSilent {
+                sensor: sensor_name(s).ok_or_else(|| g.err(format!("unknown sensor {s:?}")))?,
+            }
+        }
+        "stale_data" => {
+            let s = g.str("sensor")?;
+            FaultReason::StaleData {
                 sensor: sensor_name(s).ok_or_else(|| g.err(format!("unknown sensor {s:?}")))?,
             }
         }

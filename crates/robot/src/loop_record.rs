@@ -39,6 +39,9 @@ pub struct TickTiming {
 pub struct LinkStatus {
     /// A sensor link silent past its timeout (`imu`, `motors`), if any.
     pub silent_sensor: Option<&'static str>,
+    /// A sensor link whose frames come but without fresh data (IMU
+    /// samples, motor feedback) past its timeout, if any.
+    pub stale_sensor: Option<&'static str>,
     /// The motor drivers' fault bits (0: none).
     pub motor_fault_bits: u32,
     /// Commanded and measured wheel currents \[A\], when the drivers report

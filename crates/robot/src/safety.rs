@@ -41,6 +41,12 @@ pub enum FaultReason {
         /// Which (`imu`, `motors`).
         sensor: &'static str,
     },
+    /// A sensor link's frames still came (heartbeats) but no fresh data
+    /// (IMU sample, motor feedback) for its timeout.
+    StaleData {
+        /// Which (`imu`, `motors`).
+        sensor: &'static str,
+    },
     /// The motor drivers reported fault bits.
     MotorFault {
         /// The bits, as reported.
@@ -77,6 +83,10 @@ impl std::fmt::Display for FaultReason {
                 limit_rad.to_degrees()
             ),
             FaultReason::SensorSilent { sensor } => write!(f, "the {sensor} link is silent"),
+            FaultReason::StaleData { sensor } => write!(
+                f,
+                "no fresh {sensor} data for the link's timeout (its frames still come)"
+            ),
             FaultReason::MotorFault { bits } => write!(f, "motor fault bits {bits:#06x}"),
             FaultReason::CurrentMismatch {
                 wheel,
@@ -158,6 +168,8 @@ pub struct TickFindings {
     pub tilt_rad: f64,
     /// A silent sensor link, if any.
     pub silent_sensor: Option<&'static str>,
+    /// A sensor link without fresh data, if any.
+    pub stale_sensor: Option<&'static str>,
     /// The motor drivers' fault bits (0: none).
     pub motor_fault_bits: u32,
     /// Commanded and measured currents \[A\], when the drivers report them.
@@ -268,6 +280,8 @@ impl Safety {
                 self.trip(FaultReason::NonFinite);
             } else if let Some(sensor) = f.silent_sensor {
                 self.trip(FaultReason::SensorSilent { sensor });
+            } else if let Some(sensor) = f.stale_sensor {
+                self.trip(FaultReason::StaleData { sensor });
             } else if f.motor_fault_bits != 0 {
                 self.trip(FaultReason::MotorFault {
                     bits: f.motor_fault_bits,
@@ -363,7 +377,7 @@ mod tests {
     #[test]
     fn every_fault_zeroes_the_torque_in_the_same_tick_with_its_reason() {
         let tau = Vector3::new(1.0, 1.0, 1.0);
-        let cases: [(TickFindings, Vector3<f64>, &str); 5] = [
+        let cases: [(TickFindings, Vector3<f64>, &str); 6] = [
             (
                 TickFindings {
                     tilt_rad: 0.4,
@@ -379,6 +393,14 @@ mod tests {
                 },
                 tau,
                 "the imu link is silent",
+            ),
+            (
+                TickFindings {
+                    stale_sensor: Some("motors"),
+                    ..Default::default()
+                },
+                tau,
+                "no fresh motors data for the link's timeout (its frames still come)",
             ),
             (
                 TickFindings {

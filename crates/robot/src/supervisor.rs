@@ -335,6 +335,7 @@ impl Supervisor {
         let findings = TickFindings {
             tilt_rad: tilt,
             silent_sensor: link.silent_sensor,
+            stale_sensor: link.stale_sensor,
             motor_fault_bits: link.motor_fault_bits,
             currents_a: link.currents_a,
             overran: timing.overran,

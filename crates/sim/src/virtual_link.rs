@@ -111,6 +111,7 @@ impl RobotLink for VirtualLink {
         let mut measured = self.robot.measured_current_a();
         let mut status = LinkStatus {
             silent_sensor: None,
+            stale_sensor: None,
             motor_fault_bits: 0,
             currents_a: None,
         };

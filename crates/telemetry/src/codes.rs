@@ -117,7 +117,7 @@ code_enum! {
 code_enum! {
     /// Why the loop faulted (the kind of the daemon's `FaultReason`); `None`
     /// when it has not.
-    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak" {
+    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak, stale_data" {
         /// No fault.
         None = 0 => "none",
         /// The tilt passed its limit.
@@ -132,6 +132,8 @@ code_enum! {
         NonFinite = 5 => "non_finite",
         /// Too many ticks in a row overran their deadline.
         OverrunStreak = 6 => "overrun_streak",
+        /// A sensor link's frames came, but no fresh data past its timeout.
+        StaleData = 7 => "stale_data",
     }
 }
 
@@ -171,6 +173,7 @@ mod tests {
         }
         assert_eq!(Mode::Balancing.name(), "balancing");
         assert_eq!(FaultCode::OverrunStreak as u8, 6);
+        assert_eq!(FaultCode::StaleData as u8, 7);
     }
 
     #[test]
@@ -184,7 +187,7 @@ mod tests {
             }
         );
         assert_eq!(e.to_string(), "5 is not a valid mode code");
-        assert!(FaultCode::try_from(7).is_err());
+        assert!(FaultCode::try_from(8).is_err());
         assert!(ControllerCode::try_from(4).is_err());
         let e = "pid".parse::<ControllerCode>().unwrap_err();
         assert!(e.to_string().contains("lqr"), "{e}");

@@ -111,6 +111,21 @@ pub struct Loaded {
     pub model: BallBot,
 }
 
+impl Loaded {
+    /// The embedded configuration and its model (its own kinematics).
+    pub fn embedded() -> Result<Self> {
+        let config =
+            Config::from_toml(crate::config::EMBEDDED_CONFIG, crate::config::EMBEDDED_NAME)?;
+        let params = config.robot_params()?;
+        let model = BallBot::new(params.model, config.model.kinematics);
+        Ok(Self {
+            config,
+            params,
+            model,
+        })
+    }
+}
+
 impl ModelArgs {
     /// The log's header for a run of the loop built from `loaded` with
     /// `choices` and `profile`: this command line, the configuration's

@@ -10,7 +10,8 @@
 //! counts it.
 
 use bbr_io::{
-    ImuReading, ImuSource, LinkHealth, MotorFeedbackSource, MotorSink, SendError, TorqueCommand,
+    ImuReading, ImuSource, LinkFault, LinkHealth, MotorFeedbackSource, MotorSink, SendError,
+    TorqueCommand,
 };
 use bbr_robot::frame::{MAX_GYRO_SAMPLES, SensorFrame};
 use bbr_robot::link::RobotLink;
@@ -272,19 +273,28 @@ where
 
     fn status(&mut self) -> LinkStatus {
         let now = Instant::now();
-        let silent_sensor = if self.imu.health(now).fault.is_some() {
-            Some("imu")
-        } else if self.motors.health(now).fault.is_some() {
-            Some("motors")
-        } else {
-            None
-        };
+        // A link whose frames (heartbeats) come without fresh data is
+        // stale; any other link fault (silent, port down) is silence.
+        let (mut silent_sensor, mut stale_sensor) = (None, None);
+        for (name, fault) in [
+            ("imu", self.imu.health(now).fault),
+            ("motors", self.motors.health(now).fault),
+        ] {
+            match fault {
+                None => {}
+                Some(LinkFault::Stale { .. }) => {
+                    stale_sensor = stale_sensor.or(Some(name));
+                }
+                Some(_) => silent_sensor = silent_sensor.or(Some(name)),
+            }
+        }
         let currents_a = match (self.torque_constant_nm_a, self.measured_current_a) {
             (Some(k), Some(measured)) => Some((self.last_command_nm / k, measured)),
             _ => None,
         };
         LinkStatus {
             silent_sensor,
+            stale_sensor,
             motor_fault_bits: self.motor_fault_bits,
             currents_a,
         }
@@ -338,6 +348,7 @@ mod tests {
                 fault: None,
                 counters: Default::default(),
                 last_frame_at: None,
+                last_data_at: None,
                 device_status: None,
             }
         }

@@ -170,6 +170,7 @@ pub fn fault_code(reason: &FaultReason) -> FaultCode {
     match reason {
         FaultReason::TiltLimit { .. } => FaultCode::TiltLimit,
         FaultReason::SensorSilent { .. } => FaultCode::SensorSilent,
+        FaultReason::StaleData { .. } => FaultCode::StaleData,
         FaultReason::MotorFault { .. } => FaultCode::MotorFault,
         FaultReason::CurrentMismatch { .. } => FaultCode::CurrentMismatch,
         FaultReason::NonFinite => FaultCode::NonFinite,

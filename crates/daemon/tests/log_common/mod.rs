@@ -116,6 +116,7 @@ impl SimLoop {
         let tilt = (e[2].cos() * e[3].cos()).clamp(-1.0, 1.0).acos();
         let link = LinkStatus {
             silent_sensor: None,
+            stale_sensor: None,
             motor_fault_bits: 0,
             currents_a: (self.tick % 3 == 0).then(|| {
                 (
@@ -127,6 +128,7 @@ impl SimLoop {
         let findings = TickFindings {
             tilt_rad: tilt,
             silent_sensor: None,
+            stale_sensor: None,
             motor_fault_bits: 0,
             currents_a: None,
             overran: false,
