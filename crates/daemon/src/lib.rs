@@ -14,4 +14,5 @@
 pub mod commands;
 pub mod config;
 pub mod daemon_config;
+pub mod logging;
 pub mod runtime;

@@ -18,6 +18,7 @@ fn die_quietly_on_closed_pipes() {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    bbr_daemon::logging::install(cli.log_level);
     // The daemon must always end through its own shutdown (zero torque,
     // the log closed), so it keeps SIGPIPE ignored and sees EPIPE as an
     // error; every other command is a filter.

@@ -19,6 +19,10 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "bbr", version, about, long_about = None)]
 pub struct Cli {
+    /// What the libraries report on standard error (default: RUST_LOG,
+    /// else warn).
+    #[arg(long, global = true, value_enum, value_name = "LEVEL")]
+    pub log_level: Option<crate::logging::LogLevel>,
     /// The command.
     #[command(subcommand)]
     pub command: Command,

@@ -161,6 +161,12 @@ pub struct CountersSummary {
     pub framing_errors: u64,
     /// Good frames out of sequence.
     pub out_of_sequence: u64,
+    /// … of which were repeats or older frames, not taken.
+    pub stale_sequence: u64,
+    /// … of which were the sender's restart.
+    pub restarts: u64,
+    /// Good frames whose values cannot have been measured, not taken.
+    pub out_of_range: u64,
     /// Frames lost on the way (sequence gaps).
     pub missed: u64,
     /// Frames later than 8 ms after the previous one.
@@ -185,6 +191,9 @@ impl From<LinkCounters> for CountersSummary {
             crc_errors: c.crc_errors,
             framing_errors: c.framing_errors,
             out_of_sequence: c.out_of_sequence,
+            stale_sequence: c.stale_sequence,
+            restarts: c.restarts,
+            out_of_range: c.out_of_range,
             missed: c.missed,
             late: c.late,
             unexpected: c.unexpected,
