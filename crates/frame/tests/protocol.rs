@@ -5,13 +5,15 @@
 
 use bbr_frame::cobs;
 use bbr_frame::{
-    CommandMode, DecodeStats, Decoder, Frame, FrameError, FrameKind, Heartbeat, ImuSample,
-    MAX_BODY_LEN, MAX_WIRE_LEN, MotorCommand, MotorFeedback, Payload, crc16,
+    DecodeStats, Decoder, Frame, FrameError, FrameKind, MAX_BODY_LEN, MAX_WIRE_LEN, crc16,
 };
 use proptest::prelude::*;
 
 mod common;
+#[path = "common/strategies.rs"]
+mod strategies;
 use common::{documented_vectors, vectors};
+use strategies::frame;
 
 fn body_of(frame: &Frame) -> Vec<u8> {
     let mut body = [0u8; MAX_BODY_LEN];
@@ -202,56 +204,6 @@ fn garbage_without_leading_delimiter_costs_only_the_frame_it_hits() {
     let (f, e, _) = decode_all(&stream);
     assert_eq!(f, [frame]);
     assert_eq!(e.len(), 1);
-}
-
-fn f32_bits() -> impl Strategy<Value = f32> {
-    any::<u32>().prop_map(f32::from_bits)
-}
-
-fn f32x3() -> impl Strategy<Value = [f32; 3]> {
-    [f32_bits(), f32_bits(), f32_bits()]
-}
-
-fn payload() -> impl Strategy<Value = Payload> {
-    prop_oneof![
-        (f32x3(), f32x3(), f32_bits(), any::<u16>()).prop_map(|(g, a, t, n)| {
-            Payload::ImuSample(ImuSample {
-                gyro_rad_s: g,
-                accel_m_s2: a,
-                temperature_c: t,
-                averaged: n,
-            })
-        }),
-        (any::<bool>(), 0u8..8, f32x3()).prop_map(|(torque, enable, setpoint)| {
-            Payload::MotorCommand(MotorCommand {
-                mode: if torque {
-                    CommandMode::Torque
-                } else {
-                    CommandMode::Current
-                },
-                enable,
-                setpoint,
-            })
-        }),
-        (any::<[i32; 3]>(), f32x3(), f32x3(), any::<u32>()).prop_map(|(c, v, i, f)| {
-            Payload::MotorFeedback(MotorFeedback {
-                encoder_counts: c,
-                velocity_rad_s: v,
-                current_a: i,
-                faults: f,
-            })
-        }),
-        (any::<u16>(), any::<u16>())
-            .prop_map(|(status, rx_dropped)| Payload::Heartbeat(Heartbeat { status, rx_dropped })),
-    ]
-}
-
-fn frame() -> impl Strategy<Value = Frame> {
-    (any::<u16>(), any::<u32>(), payload()).prop_map(|(seq, device_time_us, payload)| Frame {
-        seq,
-        device_time_us,
-        payload,
-    })
 }
 
 proptest! {

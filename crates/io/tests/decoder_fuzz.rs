@@ -11,62 +11,15 @@
 //! ignored by default: `cargo test -p bbr-io --test decoder_fuzz -- --ignored`.
 
 use bbr_io::Decoder;
-use bbr_io::protocol::{
-    CommandMode, Frame, Heartbeat, ImuSample, MAX_BODY_LEN, MAX_WIRE_LEN, MotorCommand,
-    MotorFeedback, Payload,
-};
+use bbr_io::protocol::{Frame, MAX_BODY_LEN, MAX_WIRE_LEN};
+#[path = "../../frame/tests/common/strategies.rs"]
+mod strategies;
+
 use proptest::collection::vec;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use std::time::Instant;
-
-fn f32s<const N: usize>() -> impl Strategy<Value = [f32; N]> {
-    proptest::array::uniform(any::<u32>().prop_map(f32::from_bits))
-}
-
-fn payload() -> impl Strategy<Value = Payload> {
-    prop_oneof![
-        (f32s::<3>(), f32s::<3>(), any::<u32>(), any::<u16>()).prop_map(|(g, a, t, n)| {
-            Payload::ImuSample(ImuSample {
-                gyro_rad_s: g,
-                accel_m_s2: a,
-                temperature_c: f32::from_bits(t),
-                averaged: n,
-            })
-        }),
-        (any::<bool>(), 0u8..8, f32s::<3>()).prop_map(|(torque, enable, setpoint)| {
-            Payload::MotorCommand(MotorCommand {
-                mode: if torque {
-                    CommandMode::Torque
-                } else {
-                    CommandMode::Current
-                },
-                enable,
-                setpoint,
-            })
-        }),
-        (any::<[i32; 3]>(), f32s::<3>(), f32s::<3>(), any::<u32>()).prop_map(
-            |(encoder_counts, velocity_rad_s, current_a, faults)| {
-                Payload::MotorFeedback(MotorFeedback {
-                    encoder_counts,
-                    velocity_rad_s,
-                    current_a,
-                    faults,
-                })
-            }
-        ),
-        (any::<u16>(), any::<u16>())
-            .prop_map(|(status, rx_dropped)| Payload::Heartbeat(Heartbeat { status, rx_dropped })),
-    ]
-}
-
-fn frame() -> impl Strategy<Value = Frame> {
-    (any::<u16>(), any::<u32>(), payload()).prop_map(|(seq, device_time_us, payload)| Frame {
-        seq,
-        device_time_us,
-        payload,
-    })
-}
+use strategies::frame;
 
 /// What is done to the stream at a place (a fraction of its length).
 #[derive(Debug, Clone, Copy)]
