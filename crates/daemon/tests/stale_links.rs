@@ -167,7 +167,7 @@ fn run(stall: Stall) -> Vec<(f64, LoopRecord)> {
     out
 }
 
-fn check(stall: Stall, sensor: &str) {
+fn check(stall: Stall, sensor: &'static str) {
     let recs = run(stall);
     let first_fault = recs
         .iter()
@@ -176,15 +176,10 @@ fn check(stall: Stall, sensor: &str) {
     let (at_s, rec) = &recs[first_fault];
     assert_eq!(
         rec.fault,
-        Some(FaultReason::StaleData {
-            sensor: match stall {
-                Stall::Imu => "imu",
-                Stall::Motors => "motors",
-            }
-        }),
+        Some(FaultReason::StaleData { sensor }),
         "at {at_s:.3} s"
     );
-    assert_eq!(rec.link.stale_sensor.as_deref(), Some(sensor));
+    assert_eq!(rec.link.stale_sensor, Some(sensor));
     assert_eq!(
         rec.link.silent_sensor, None,
         "heartbeats kept the link alive"
