@@ -8,7 +8,7 @@
 //!
 //! | topic | schema | fields |
 //! | --- | --- | --- |
-//! | `/sensors` | `bbr.Sensors` | `t_ns`, `gyro_count`, `gyro` (the tick's samples, `{x, y, z}` \[rad/s\]), `accel_x..z` \[m/s²\], `wheel_angle_1..3` \[rad\], `encoder_1..3` \[counts\] |
+//! | `/sensors` | `bbr.Sensors` | `t_ns`, `gyro_count` (new samples; 0: none), `gyro` (the tick's samples, `{x, y, z}` \[rad/s\]; with `gyro_count` 0 the last one again), `accel_x..z` \[m/s²\], `wheel_angle_1..3` \[rad\], `encoder_1..3` \[counts\] |
 //! | `/truth` | `bbr.Truth` | the true state `x_s .. dpsi_z`, `tilt_rad`, and `applied_1..3` (the simulated motors' torques) \[N m\] |
 //! | `/reference` | `bbr.Reference` | the reference state and `ddx_s`, `ddy_s` \[m/s²\] |
 //! | `/estimate` | `bbr.State` | the estimate (measurement offsets included) and `tilt_rad` |
@@ -382,7 +382,9 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
         ),
         (
             "gyro_count",
-            integer("Gyro samples the tick carried (the gyro array has at least one) [samples]"),
+            integer(
+                "New gyro samples the tick carried; 0: none, the gyro array then holds the last one again [samples]",
+            ),
         ),
         (
             "gyro",

@@ -164,7 +164,20 @@ pub struct Estimator {
     imu: ImuAccelEstimator,
     decoupling: Matrix3<f64>,
     decoupling_inv: Option<Matrix3<f64>>,
+    /// Ticks since the last one that brought a fresh IMU sample (0: the
+    /// last tick had one).
+    imu_gap_ticks: u32,
+    /// The attitude filter's last output (angles, angle rates), held over
+    /// ticks without a fresh IMU sample.
+    last_attitude: Option<(Vector3<f64>, Vector3<f64>)>,
 }
+
+/// The longest gap without IMU samples \[ticks\] that the next fresh sample
+/// bridges: it is integrated over the ticks since the last one (a sample
+/// that came late, the next tick's pair). A longer gap is not bridged: the
+/// attitude was held over it, and the stale-data fault follows at the
+/// link's timeout.
+pub const MAX_BRIDGED_IMU_GAP_TICKS: u32 = 4;
 
 /// The estimate of the IMU's own acceleration for the accelerometer's
 /// compensation, from the last tick's state estimate.
@@ -350,6 +363,8 @@ impl Estimator {
             imu: ImuAccelEstimator::new(s),
             decoupling: s.decoupling,
             decoupling_inv: s.decoupling.try_inverse(),
+            imu_gap_ticks: 0,
+            last_attitude: None,
         })
     }
 
@@ -386,6 +401,21 @@ impl Estimator {
         } else {
             frame.gyro_latest()
         };
+        // A tick without a fresh IMU sample (`gyro_count` 0: slot 0 holds
+        // the last sample again) integrates nothing: each sample is used
+        // once, over the ticks since the one before it (at most
+        // MAX_BRIDGED_IMU_GAP_TICKS + 1), and the attitude is held between.
+        let fresh = frame.imu_is_fresh();
+        let steps = if fresh {
+            1 + self.imu_gap_ticks.min(MAX_BRIDGED_IMU_GAP_TICKS)
+        } else {
+            0
+        };
+        self.imu_gap_ticks = if fresh {
+            0
+        } else {
+            self.imu_gap_ticks.saturating_add(1)
+        };
         let (psi, psi_dot) = match &mut self.attitude {
             Attitude::Truth => match frame.truth.map(|t| t.state) {
                 Some(t) => (
@@ -397,17 +427,34 @@ impl Estimator {
                     Vector3::from_element(f64::NAN),
                 ),
             },
+            Attitude::Complementary(cf) if !fresh => self
+                .last_attitude
+                .unwrap_or((cf.psi_rad(), Vector3::zeros())),
+            Attitude::Kalman(ekf) if !fresh => self
+                .last_attitude
+                .unwrap_or((ekf.psi_rad(), Vector3::zeros())),
             Attitude::Complementary(cf) => {
                 let a = self.imu.body_accel_m_s2(&gyro, &tau_applied_nm);
-                let e = cf.step_compensated(&gyro, &frame.accel_m_s2, &a);
+                let mut e = cf.step_compensated(&gyro, &frame.accel_m_s2, &a);
+                for _ in 1..steps {
+                    e = cf.step_compensated(&gyro, &frame.accel_m_s2, &a);
+                }
                 (e.psi_rad, e.psi_dot_rad_s)
             }
             Attitude::Kalman(ekf) => {
                 let a = self.imu.body_accel_m_s2(&gyro, &tau_applied_nm);
+                // The bridged ticks: the prediction only (one accelerometer
+                // update, not one per tick of the same reading).
+                for _ in 1..steps {
+                    ekf.predict(&gyro);
+                }
                 let e = ekf.step_compensated(&gyro, &frame.accel_m_s2, &a);
                 (e.psi_rad, e.psi_dot_rad_s)
             }
         };
+        if !matches!(self.attitude, Attitude::Truth) {
+            self.last_attitude = Some((psi, psi_dot));
+        }
         let odo = self.odometry.step(&frame.wheel_angle_rad, &psi);
         let mut psi = psi;
         let (pos, vel): (Vector2<f64>, Vector2<f64>) =

@@ -14,7 +14,9 @@ pub struct SensorFrame {
     pub t_ns: u64,
     /// The raw gyro samples of the tick, oldest first (body frame) \[rad/s\].
     pub gyro_rad_s: [Vector3<f64>; MAX_GYRO_SAMPLES],
-    /// How many of `gyro_rad_s` are set (at least 1).
+    /// How many of `gyro_rad_s` are new this tick. 0: no IMU sample
+    /// arrived since the last tick; slot 0 then holds the last one again
+    /// (for the log), which the estimator does not integrate a second time.
     pub gyro_count: usize,
     /// The accelerometer's specific force (body frame) \[m/s²\].
     pub accel_m_s2: Vector3<f64>,
@@ -38,7 +40,12 @@ pub struct SimTruth {
 }
 
 impl SensorFrame {
-    /// The tick's raw gyro samples.
+    /// Whether the tick brought a new IMU sample.
+    pub fn imu_is_fresh(&self) -> bool {
+        self.gyro_count > 0
+    }
+
+    /// The tick's raw gyro samples (with `gyro_count` 0, the last one).
     pub fn gyro_samples(&self) -> &[Vector3<f64>] {
         &self.gyro_rad_s[..self.gyro_count.clamp(1, MAX_GYRO_SAMPLES)]
     }

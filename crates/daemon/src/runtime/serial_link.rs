@@ -6,8 +6,9 @@
 //! the last tick into a buffer allocated at start and takes the newest motor
 //! feedback; [`SerialLink::actuate`] hands the torque command to the motor
 //! thread. Neither allocates, locks nor blocks (the `bbr-io` traits promise
-//! the same). A tick without a new IMU sample repeats the last one and
-//! counts it.
+//! the same). A tick without a new IMU sample carries `gyro_count` 0 (the
+//! last sample in slot 0, for the log, marked as not new: the estimator
+//! does not integrate it again) and counts it.
 
 use bbr_io::{
     ImuReading, ImuSource, LinkFault, LinkHealth, MotorFeedbackSource, MotorSink, SendError,
@@ -35,7 +36,7 @@ pub struct SerialLinkStats {
     pub ticks: u64,
     /// IMU samples handed to the loop.
     pub imu_samples: u64,
-    /// Ticks with no new IMU sample (the last one was repeated).
+    /// Ticks with no new IMU sample (the frame's `gyro_count` was 0).
     pub ticks_without_imu: u64,
     /// Ticks with more than one new IMU sample (the loop had fallen behind
     /// the IMU, or the samples came in a burst).
@@ -180,8 +181,10 @@ where
             } else {
                 self.stats.ticks_before_imu += 1;
             }
+            // Nothing new: the last sample, marked as not new (the
+            // estimator holds its attitude instead of integrating it twice).
             frame.gyro_rad_s[0] = self.last_gyro;
-            frame.gyro_count = 1;
+            frame.gyro_count = 0;
             frame.accel_m_s2 = self.last_accel;
             return;
         }
@@ -416,9 +419,9 @@ mod tests {
             start,
             Some(4096.0),
         );
-        // Nothing yet: the default frame.
+        // Nothing yet: no new sample.
         let f = link.sense();
-        assert_eq!(f.gyro_count, 1);
+        assert_eq!(f.gyro_count, 0);
         assert_eq!(f.truth, None);
         assert_eq!(link.stats().ticks_before_imu, 1);
         assert_eq!(link.stats().ticks_before_feedback, 1);
@@ -437,9 +440,9 @@ mod tests {
         assert_eq!(f.encoder_counts[0], 2048);
         assert!(link.newest_sample_at().is_some());
 
-        // No new sample: the last one again, counted.
+        // No new sample: the last one again, marked as not new, counted.
         let f = link.sense();
-        assert_eq!(f.gyro_count, 1);
+        assert_eq!(f.gyro_count, 0);
         assert!((f.gyro_rad_s[0][0] - 0.2).abs() < 1e-6);
         assert!((f.accel_m_s2[0] - 2.0).abs() < 1e-6);
         assert_eq!(link.newest_sample_at(), None);
