@@ -16,6 +16,7 @@
 use super::model::ModelArgs;
 use crate::daemon_config::RealtimeSection;
 use crate::runtime::command_bridge::CommandBridge;
+use crate::runtime::injection::InjectableLink;
 use crate::runtime::log_thread::LogThread;
 use crate::runtime::loop_thread::{Accumulate, LoopResult, LoopThread, TelemetryFactory};
 use crate::runtime::serial_link::{SerialLink, SerialLinkStats};
@@ -146,6 +147,18 @@ pub struct RunArgs {
     /// Write the summary as JSON to this file, or - for standard output.
     #[arg(long)]
     summary_json: Option<String>,
+    /// Hang the virtual robot in a harness, as `bbr virtual-robot`'s: the
+    /// body is caught and held where it is when the loop commands zero
+    /// torque for two ticks (a fault, a stop), and let go at the next
+    /// torque; so a fault does not end in a fall, and reset and arm recover.
+    #[arg(long, requires = "virtual_robot")]
+    harness: bool,
+    /// For tests (the soak): read faults to inject into the virtual robot
+    /// from standard input, one a line (silent_imu, silent_motors,
+    /// stale_imu, stale_motors, motor_fault BITS, current_offset_a A,
+    /// nan_gyro, push FX_N FY_N, slow_ticks_ms MS; clear ends it).
+    #[arg(long, requires = "virtual_robot")]
+    inject_stdin: bool,
 }
 
 /// A link's counters, for the summary.
@@ -430,7 +443,7 @@ pub(crate) fn apply_realtime_priority(command: &str, priority: Option<i32>) -> R
 /// The robot's link: the virtual robot or the serial lines (built once).
 #[allow(clippy::large_enum_variant)]
 enum RunLink {
-    Virtual(VirtualLink),
+    Virtual(InjectableLink),
     Serial(Box<SerialLink<ImuLink, MotorLink>>, SerialSummary),
 }
 
@@ -535,9 +548,19 @@ fn open_link(
             profile.motor.wheel_torque_constant_nm_a,
             profile.motor.delay_samples,
         );
-        return Ok(RunLink::Virtual(match scenario {
+        let link = match scenario {
             Some(s) => link.with_scenario(s),
             None => link,
+        };
+        let link = if args.harness {
+            link.with_harness()
+        } else {
+            link
+        };
+        return Ok(RunLink::Virtual(if args.inject_stdin {
+            InjectableLink::from_stdin(link)?
+        } else {
+            InjectableLink::new(link)
         }));
     }
     let (imu_cfg, motors_cfg) = match (&args.imu, &loaded.config.serial) {
