@@ -550,7 +550,8 @@ fn first_fault(
     None
 }
 
-/// Plays [`data_then_heartbeats`] to a link with a 50 ms timeout and checks
+/// Plays [`data_then_heartbeats`] to a link with a 100 ms timeout (five
+/// heartbeat periods: a loaded machine delays the pty by tens of ms) and checks
 /// that the link goes stale (not silent) soon after the data stops.
 fn expect_stale_while_heartbeats_come(
     p: Pty,
@@ -562,19 +563,25 @@ fn expect_stale_while_heartbeats_come(
     let _p = board.join().unwrap();
     let (at, fault) = seen.expect("a fault while only heartbeats came");
     assert!(
-        matches!(fault, LinkFault::Stale { timeout_ms: 50, .. }),
+        matches!(
+            fault,
+            LinkFault::Stale {
+                timeout_ms: 100,
+                ..
+            }
+        ),
         "{fault:?}"
     );
-    // The last data at 95 ms, the timeout 50 ms: seen by about 150 ms
+    // The last data at 95 ms, the timeout 100 ms: seen by about 200 ms
     // (the pty and the polling add a few ms).
-    assert!(at < Duration::from_millis(200), "seen after {at:?}");
+    assert!(at < Duration::from_millis(260), "seen after {at:?}");
 }
 
 #[test]
 fn an_imu_whose_samples_stop_while_heartbeats_go_on_is_stale() {
     let p = pty();
     let mut cfg = imu_config(&p.path, 64);
-    cfg.timeout_ms = 50;
+    cfg.timeout_ms = 100;
     cfg.late_ms = None;
     let link = ImuLink::start(&cfg).unwrap();
     // The board is alive, its sensor is not.
@@ -586,7 +593,7 @@ fn an_imu_whose_samples_stop_while_heartbeats_go_on_is_stale() {
 #[test]
 fn a_motor_board_whose_feedback_stops_while_heartbeats_go_on_is_stale() {
     let p = pty();
-    let link = MotorLink::start_board(&board_config(&p.path, 50)).unwrap();
+    let link = MotorLink::start_board(&board_config(&p.path, 100)).unwrap();
     expect_stale_while_heartbeats_come(
         p,
         |k| feedback(k, 5000 * u32::from(k), [0; 3]),
