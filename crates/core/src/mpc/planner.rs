@@ -43,6 +43,15 @@ pub struct MpcPlanner {
     /// origin).
     last_t0_s: Option<f64>,
     counts: MpcSolveCounts,
+    /// The plan begun and not yet ended.
+    pending: Option<Pending>,
+}
+
+/// A plan begun: its time, first state and step filled in; clarabel's
+/// input kept for its one-call solve.
+struct Pending {
+    plan: Plan,
+    preview: Option<ReferencePreview>,
 }
 
 impl MpcPlanner {
@@ -67,6 +76,7 @@ impl MpcPlanner {
             backend,
             last_t0_s: None,
             counts: MpcSolveCounts::default(),
+            pending: None,
         })
     }
 
@@ -105,6 +115,7 @@ impl MpcPlanner {
     /// Forgets the last plan: the next solve starts cold.
     pub fn reset_warm_start(&mut self) {
         self.last_t0_s = None;
+        self.pending = None;
         if let Backend::Riccati(s) = &mut self.backend {
             s.reset();
         }
@@ -122,6 +133,40 @@ impl MpcPlanner {
         x0: &StateVector,
         preview: &ReferencePreview,
     ) -> Result<Plan, MpcError> {
+        self.begin(t0_s, x0, preview)?;
+        match self.advance(u32::MAX) {
+            Some(result) => result,
+            None => Err(MpcError::Numerical("the solve did not end")),
+        }
+    }
+
+    /// Starts a plan as [`solve`](Self::solve) does, without solving: the
+    /// solve goes on in [`advance`](Self::advance), a bounded number of
+    /// iterations per call, so that the 200 Hz loop can spread one plan over
+    /// the ticks between plans on a fixed schedule. A plan begun replaces
+    /// one under way. An input that cannot be planned from is refused
+    /// here (and counted as failed).
+    pub fn begin(
+        &mut self,
+        t0_s: f64,
+        x0: &StateVector,
+        preview: &ReferencePreview,
+    ) -> Result<(), MpcError> {
+        self.pending = None;
+        let result = self.begin_checked(t0_s, x0, preview);
+        if result.is_err() {
+            self.counts.failed += 1;
+            self.last_t0_s = None;
+        }
+        result
+    }
+
+    fn begin_checked(
+        &mut self,
+        t0_s: f64,
+        x0: &StateVector,
+        preview: &ReferencePreview,
+    ) -> Result<(), MpcError> {
         let n = self.settings.horizon_steps;
         if preview.len < n {
             return Err(MpcError::PreviewTooShort {
@@ -154,11 +199,71 @@ impl MpcPlanner {
             ..Plan::default()
         };
         plan.states[0] = x0p;
-        let result = self.solve_into(t0_s, &x0p, preview, &mut plan);
+        match &mut self.backend {
+            Backend::Clarabel { .. } => {
+                // clarabel solves at once: it keeps the input until
+                // `advance`.
+                self.pending = Some(Pending {
+                    plan,
+                    preview: Some(*preview),
+                });
+            }
+            Backend::Riccati(s) => {
+                // Steps since the last plan, if that is a whole number of
+                // them (to a microsecond) and not in the past.
+                let shift = self.last_t0_s.and_then(|t| {
+                    let steps = (t0_s - t) / self.settings.step_s;
+                    let k = steps.round();
+                    ((steps - k).abs() * self.settings.step_s < 1e-6 && k >= 0.0)
+                        .then_some(k as usize)
+                });
+                s.start(&x0p.into(), preview, shift)
+                    .map_err(MpcError::Numerical)?;
+                self.pending = Some(Pending {
+                    plan,
+                    preview: None,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether a plan begun is still being solved.
+    pub fn is_solving(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// Goes on with the plan begun for at most `max_iterations` iterations
+    /// (the Riccati solver; clarabel solves the whole plan in one call):
+    /// the plan (or why there is none) once the solve has ended, `None`
+    /// while it goes on, and `Some(Err)` with no plan begun. Spread over
+    /// calls, the plan is the very one a single call gives, to the bit.
+    /// A solve stopped by the iteration limit is
+    /// [`MpcError::Capped`]. Allocation-free with the Riccati solver.
+    pub fn advance(&mut self, max_iterations: u32) -> Option<Result<Plan, MpcError>> {
+        let Some(pending) = self.pending.as_mut() else {
+            return Some(Err(MpcError::Numerical("no plan begun")));
+        };
+        let (plan, result) = match &mut self.backend {
+            Backend::Clarabel { qp, solver } => {
+                let mut plan = pending.plan;
+                let preview = pending.preview.unwrap_or_default();
+                let x0p = plan.states[0];
+                let result = solver.solve(qp, &x0p, &preview, &mut plan);
+                (plan, result)
+            }
+            Backend::Riccati(s) => {
+                let (status, iterations) = s.resume(max_iterations)?;
+                let mut plan = pending.plan;
+                let result = Self::write_solution(s, status, iterations, &mut plan);
+                (plan, result)
+            }
+        };
+        self.pending = None;
         match &result {
             Ok(()) => {
                 self.counts.solved += 1;
-                self.last_t0_s = Some(t0_s);
+                self.last_t0_s = Some(plan.t0_s);
             }
             Err(e) => {
                 if e.is_capped() {
@@ -169,49 +274,35 @@ impl MpcPlanner {
                 self.last_t0_s = None;
             }
         }
-        result.map(|()| plan)
+        Some(result.map(|()| plan))
     }
 
-    fn solve_into(
-        &mut self,
-        t0_s: f64,
-        x0p: &PlanarState,
-        preview: &ReferencePreview,
+    /// The ended Riccati solve's plan into `plan`, or why there is none.
+    fn write_solution(
+        s: &mut RiccatiIpm,
+        status: IpmStatus,
+        iterations: u32,
         plan: &mut Plan,
     ) -> Result<(), MpcError> {
-        let n = self.settings.horizon_steps;
+        let n = plan.len;
         debug_assert!(n <= MAX_HORIZON);
-        match &mut self.backend {
-            Backend::Clarabel { qp, solver } => solver.solve(qp, x0p, preview, plan),
-            Backend::Riccati(s) => {
-                // Steps since the last plan, if that is a whole number of
-                // them (to a microsecond) and not in the past.
-                let shift = self.last_t0_s.and_then(|t| {
-                    let steps = (t0_s - t) / self.settings.step_s;
-                    let k = steps.round();
-                    ((steps - k).abs() * self.settings.step_s < 1e-6 && k >= 0.0)
-                        .then_some(k as usize)
-                });
-                let (status, iterations) = s.solve(&(*x0p).into(), preview, shift);
-                match status {
-                    IpmStatus::Solved => {}
-                    IpmStatus::Capped => return Err(MpcError::Capped { iterations }),
-                    IpmStatus::Failed(why) => return Err(MpcError::Numerical(why)),
-                }
-                let (xs, us) = (s.states(), s.inputs());
-                if !(xs.iter().all(|x| x.iter().all(|v| v.is_finite()))
-                    && us.iter().all(|u| u.iter().all(|v| v.is_finite())))
-                {
-                    s.reset();
-                    return Err(MpcError::NonFinite("solution"));
-                }
-                plan.iterations = iterations;
-                for k in 1..=n {
-                    plan.states[k].copy_from_slice(xs[k - 1].as_slice());
-                    plan.inputs_nm[k - 1] = [us[k - 1][0], us[k - 1][1]];
-                }
-                Ok(())
-            }
+        match status {
+            IpmStatus::Solved => {}
+            IpmStatus::Capped => return Err(MpcError::Capped { iterations }),
+            IpmStatus::Failed(why) => return Err(MpcError::Numerical(why)),
         }
+        let (xs, us) = (s.states(), s.inputs());
+        if !(xs.iter().all(|x| x.iter().all(|v| v.is_finite()))
+            && us.iter().all(|u| u.iter().all(|v| v.is_finite())))
+        {
+            s.reset();
+            return Err(MpcError::NonFinite("solution"));
+        }
+        plan.iterations = iterations;
+        for k in 1..=n {
+            plan.states[k].copy_from_slice(xs[k - 1].as_slice());
+            plan.inputs_nm[k - 1] = [us[k - 1][0], us[k - 1][1]];
+        }
+        Ok(())
     }
 }

@@ -347,6 +347,14 @@ impl SparseA {
     }
 }
 
+/// A solve under way: what [`RiccatiIpm::resume`] carries from one call to
+/// the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Progress {
+    iterations: u32,
+    best_merit: f64,
+}
+
 /// The solver for one QP, with every buffer allocated.
 #[derive(Debug, Clone)]
 pub(crate) struct RiccatiIpm {
@@ -368,6 +376,9 @@ pub(crate) struct RiccatiIpm {
     best: Iterate,
     /// Whether `it` holds a solution to warm start from.
     has_solution: bool,
+    /// The solve under way, if any: its iterations so far and the best
+    /// iterate's merit (see [`Self::resume`]).
+    progress: Option<Progress>,
     /// The cold start's least-squares step holds the slacks at zero.
     freeze_slacks: bool,
     res: Blocks,
@@ -428,6 +439,7 @@ impl RiccatiIpm {
             best: it.clone(),
             it,
             has_solution: false,
+            progress: None,
             freeze_slacks: false,
             res: Blocks::new(n),
             t: Blocks::new(n),
@@ -487,18 +499,21 @@ impl RiccatiIpm {
     /// Forgets the last solution: the next solve starts cold.
     pub fn reset(&mut self) {
         self.has_solution = false;
+        self.progress = None;
     }
 
-    /// Solves from `x0` along `preview` (checked by the caller: finite, at
-    /// least N samples), warm started from the last solution shifted by
-    /// `shift` steps if there is one and `shift` is below N (else cold).
-    /// Returns the status and the iterations made.
-    pub fn solve(
+    /// Starts a solve from `x0` along `preview` (checked by the caller:
+    /// finite, at least N samples), warm started from the last solution
+    /// shifted by `shift` steps if there is one and `shift` is below N
+    /// (else cold), without iterating: the iterations follow in
+    /// [`Self::resume`], as many per call as the caller's budget allows
+    /// (the loop's planner spreads a plan over ticks this way).
+    pub fn start(
         &mut self,
         x0: &StateVec,
         preview: &ReferencePreview,
         shift: Option<usize>,
-    ) -> (IpmStatus, u32) {
+    ) -> Result<(), &'static str> {
         let n = self.qp.n;
         self.x0 = *x0;
         self.cost_constant = 0.0;
@@ -513,32 +528,56 @@ impl RiccatiIpm {
             _ => {
                 if let Err(e) = self.cold_start() {
                     self.has_solution = false;
-                    return (IpmStatus::Failed(e), 0);
+                    self.progress = None;
+                    return Err(e);
                 }
             }
         }
-        let (status, iterations) = self.iterate();
-        self.has_solution = status == IpmStatus::Solved;
-        (status, iterations)
+        self.progress = Some(Progress {
+            iterations: 0,
+            best_merit: f64::INFINITY,
+        });
+        Ok(())
     }
 
-    /// Runs the iterations from the current iterate.
-    fn iterate(&mut self) -> (IpmStatus, u32) {
+    /// Goes on with the solve under way for at most `budget` iterations:
+    /// its status and the iterations it took in all once it has ended,
+    /// `None` while it goes on (and, with no solve under way,
+    /// `Failed`).
+    pub fn resume(&mut self, budget: u32) -> Option<(IpmStatus, u32)> {
+        let Some(progress) = self.progress else {
+            return Some((IpmStatus::Failed("no solve under way"), 0));
+        };
+        let done = self.iterate(progress, budget);
+        if let Some((status, _)) = done {
+            self.has_solution = status == IpmStatus::Solved;
+            self.progress = None;
+        }
+        done
+    }
+
+    /// Runs at most `budget` iterations from the current iterate: the end
+    /// of the solve, or `None` (and the progress kept) when the budget ran
+    /// out first.
+    fn iterate(&mut self, progress: Progress, budget: u32) -> Option<(IpmStatus, u32)> {
         let n = self.qp.n;
         let degree = (10 * n) as f64;
-        let mut iterations = 0u32;
-        let mut best_merit = f64::INFINITY;
+        let Progress {
+            mut iterations,
+            mut best_merit,
+        } = progress;
+        let mut taken = 0u32;
         loop {
             let (pres, dres, gap, cost) = self.residuals();
             if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
-                return (IpmStatus::Failed("non-finite iterate"), iterations);
+                break Some((IpmStatus::Failed("non-finite iterate"), iterations));
             }
             let tol = self.tolerance;
             let merit = (pres / tol)
                 .max(dres / (DUAL_TOLERANCE_FACTOR * tol))
                 .max(gap / (GAP_TOLERANCE_FACTOR * tol * (1.0 + cost.abs())));
             if merit <= 1.0 {
-                return (IpmStatus::Solved, iterations);
+                break Some((IpmStatus::Solved, iterations));
             }
             if merit < best_merit {
                 best_merit = merit;
@@ -556,14 +595,26 @@ impl RiccatiIpm {
                 }
             };
             if iterations >= self.max_iterations {
-                return fail(self, IpmStatus::Capped, iterations);
+                break Some(fail(self, IpmStatus::Capped, iterations));
             }
+            if taken >= budget {
+                // The budget is spent: the next call goes on from here (it
+                // computes this iterate's residuals again, to the same
+                // bits, so a solve spread over calls equals one made at
+                // once).
+                self.progress = Some(Progress {
+                    iterations,
+                    best_merit,
+                });
+                break None;
+            }
+            taken += 1;
             let mu = gap / degree;
             if let Err(e) = self.scale() {
-                return fail(self, IpmStatus::Failed(e), iterations);
+                break Some(fail(self, IpmStatus::Failed(e), iterations));
             }
             if let Err(e) = self.factor() {
-                return fail(self, IpmStatus::Failed(e), iterations);
+                break Some(fail(self, IpmStatus::Failed(e), iterations));
             }
             iterations += 1;
             // Predictor (affine scaling): d_s = −v∘v.
@@ -577,7 +628,7 @@ impl RiccatiIpm {
             self.newton(REFINE);
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             if alpha.is_nan() || alpha <= 1e-12 {
-                return fail(self, IpmStatus::Failed("no step"), iterations);
+                break Some(fail(self, IpmStatus::Failed("no step"), iterations));
             }
             self.step(alpha);
         }
