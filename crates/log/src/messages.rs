@@ -775,15 +775,6 @@ fn mode_of(s: &str) -> Option<Mode> {
     })
 }
 
-fn controller_of(s: &str) -> Option<ControllerKind> {
-    Some(match s {
-        "lqr" => ControllerKind::Lqr,
-        "siso" => ControllerKind::Siso,
-        "none" => ControllerKind::None,
-        _ => return None,
-    })
-}
-
 /// `/torques` as read.
 #[derive(Debug)]
 struct Torques {
@@ -909,8 +900,8 @@ impl TickParts {
                 let mode = f.str("mode")?;
                 let mode = mode_of(mode).ok_or_else(|| f.err(format!("unknown mode {mode:?}")))?;
                 let c = f.str("controller")?;
-                let c =
-                    controller_of(c).ok_or_else(|| f.err(format!("unknown controller {c:?}")))?;
+                let c = ControllerKind::from_name(c)
+                    .ok_or_else(|| f.err(format!("unknown controller {c:?}")))?;
                 let fault = match f.get("fault")? {
                     Value::Null => None,
                     v => Some(fault_of(f, v)?),

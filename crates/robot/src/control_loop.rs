@@ -31,6 +31,19 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
+    /// Every controller.
+    pub const ALL: [ControllerKind; 4] = [
+        ControllerKind::Lqr,
+        ControllerKind::Siso,
+        ControllerKind::Mpc,
+        ControllerKind::None,
+    ];
+
+    /// The controller of a [`name`](Self::name).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
         match self {

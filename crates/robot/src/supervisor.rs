@@ -81,12 +81,7 @@ pub enum Verdict {
 }
 
 /// The controllers a daemon can switch between.
-const KINDS: [ControllerKind; 4] = [
-    ControllerKind::Lqr,
-    ControllerKind::Siso,
-    ControllerKind::Mpc,
-    ControllerKind::None,
-];
+const KINDS: [ControllerKind; 4] = ControllerKind::ALL;
 
 fn slot(kind: ControllerKind) -> Option<usize> {
     KINDS.iter().position(|&k| k == kind)
