@@ -119,5 +119,71 @@ fn solvers(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, solvers);
+/// One tick's share of a plan with `[mpc] planner = "tick"` (the default:
+/// at most 13 iterations a tick, a plan begun every fourth tick): each
+/// tick's `begin` (on the plan's first tick) and `advance(13)` timed on its
+/// own over the 1000 plans, as the 200 Hz loop runs them.
+fn tick_share(c: &mut Criterion) {
+    const ITERATIONS_PER_TICK: u32 = 13;
+    let Some(mut reference) = planner(MpcSolverKind::Clarabel, 50) else {
+        return;
+    };
+    let inputs: Vec<PlanInput> = thousand_plans(&mut reference);
+    let Some(mut planner) = planner(MpcSolverKind::Riccati, 50) else {
+        return;
+    };
+    let times = RefCell::new(Vec::<u64>::new());
+    let mut group = c.benchmark_group("mpc_tick_share_horizon_50");
+    group
+        .sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_millis(100))
+        .measurement_time(Duration::from_secs(1));
+    group.bench_function("riccati_13_iterations_a_tick", |b| {
+        b.iter_custom(|passes| {
+            let mut total = Duration::ZERO;
+            let mut t = times.borrow_mut();
+            for _ in 0..passes {
+                for input in &inputs {
+                    // The plan's first tick begins it; each tick's share
+                    // has its own clock.
+                    let mut start = Instant::now();
+                    let mut done = planner
+                        .begin(
+                            black_box(input.t0_s),
+                            black_box(&input.x0),
+                            black_box(&input.preview),
+                        )
+                        .is_err();
+                    loop {
+                        if !done {
+                            done = planner.advance(ITERATIONS_PER_TICK).is_some();
+                        }
+                        let dt = start.elapsed();
+                        total += dt;
+                        t.push(dt.as_nanos() as u64);
+                        if done {
+                            break;
+                        }
+                        start = Instant::now();
+                    }
+                }
+            }
+            total
+        })
+    });
+    group.finish();
+    let mut t = times.into_inner();
+    let us = |ns: u64| ns as f64 * 1e-3;
+    println!(
+        "a tick's share of a plan (N = 50, {ITERATIONS_PER_TICK} iterations a tick) over {} \
+         ticks that solved: median {:.1} us, p99 {:.1} us, max {:.1} us (the period: 5000 us)",
+        t.len(),
+        us(pct(&mut t, 0.5)),
+        us(pct(&mut t, 0.99)),
+        us(pct(&mut t, 1.0)),
+    );
+}
+
+criterion_group!(benches, solvers, tick_share);
 criterion_main!(benches);

@@ -327,8 +327,12 @@ fn the_solver_is_chosen_by_its_lowercase_name() {
     assert_eq!(kind("\"riccati\"").unwrap(), MpcSolverKind::Riccati);
     assert_eq!(kind("\"clarabel\"").unwrap(), MpcSolverKind::Clarabel);
     assert!(kind("\"Clarabel\"").is_err());
-    // clarabel until the Riccati solver passes tests/mpc_agreement.rs.
-    assert_eq!(MpcSettings::default().solver, MpcSolverKind::Clarabel);
+    // The Riccati solver by default: allocation-free, and a plan can be
+    // spread over ticks (the loop's `planner = "tick"`), which clarabel's
+    // cannot. Its plans agree with clarabel's to 4e-7 in the cost
+    // (tests/mpc_agreement.rs) and give the same move (crates/daemon/tests/
+    // mpc_move.rs), though not yet to 1e-6 in the first input.
+    assert_eq!(MpcSettings::default().solver, MpcSolverKind::Riccati);
     let planner = MpcPlanner::new(
         &model(),
         &MpcSettings::builder()

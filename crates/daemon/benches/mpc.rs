@@ -1,14 +1,17 @@
-//! The MPC's solve time at the configured horizon (`[mpc]`: 50 steps of
-//! 20 ms, clarabel). The setup makes 1000 plans along the move from (0, 0)
-//! to (3, 1), each from the previous plan's first step (the nominal closed
-//! loop), and prints their median, p99 and max; criterion then times the
-//! plan from the move's hardest point (accelerating on its limits).
+//! The MPC's solve time on the planner thread (`[mpc] planner = "thread"`
+//! with `solver = "clarabel"`, at the configured horizon: 50 steps of
+//! 20 ms). The setup makes 1000 plans along the move from (0, 0) to (3, 1),
+//! each from the previous plan's first step (the nominal closed loop), and
+//! prints their median, p99 and max; criterion then times the plan from the
+//! move's hardest point (accelerating on its limits). The default planner
+//! (`planner = "tick"`, the Riccati solver a few iterations a tick) is timed
+//! by `crates/core/benches/mpc_solvers.rs`.
 
 use bbr_core::control::StateVector;
-use bbr_core::mpc::{MpcPlanner, PLANAR_STATES, ReferencePreview};
+use bbr_core::mpc::{MpcPlanner, MpcSolverKind, PLANAR_STATES, ReferencePreview};
 use bbr_daemon::config::Config;
 use bbr_plant::{BallBot, Kinematics};
-use bbr_robot::mpc::planner_for;
+use bbr_robot::mpc::{MpcConfig, MpcPlacement, planner_for};
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -29,7 +32,12 @@ fn mpc(c: &mut Criterion) {
         return;
     };
     let model = BallBot::new(params.model, Kinematics::Physical);
-    let Ok(mut planner): Result<MpcPlanner, _> = planner_for(&model, &config.mpc) else {
+    let on_thread = MpcConfig {
+        solver: MpcSolverKind::Clarabel,
+        planner: MpcPlacement::Thread,
+        ..config.mpc.clone()
+    };
+    let Ok(mut planner): Result<MpcPlanner, _> = planner_for(&model, &on_thread) else {
         return;
     };
     let Ok(limits) = config.reference.limits() else {

@@ -34,14 +34,20 @@ struct Slow<S> {
 }
 
 impl<S: PlanSolver> PlanSolver for Slow<S> {
-    fn solve(&mut self, input: &PlannerInput) -> Result<Plan, MpcError> {
+    fn begin(&mut self, input: &PlannerInput) -> Result<(), MpcError> {
         self.solves += 1;
         std::thread::sleep(if self.solves == self.stall_at {
             self.stall
         } else {
             self.delay
         });
-        self.inner.solve(input)
+        self.inner.begin(input)
+    }
+    fn advance(&mut self, max_iterations: u32) -> Option<Result<Plan, MpcError>> {
+        self.inner.advance(max_iterations)
+    }
+    fn is_solving(&self) -> bool {
+        self.inner.is_solving()
     }
     fn settings(&self) -> &MpcSettings {
         self.inner.settings()

@@ -211,4 +211,8 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
 fn the_whole_tick_allocates_nothing() {
     whole_tick(EstimatorKind::Complementary, ControllerKind::Lqr, false);
     whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, true);
+    // The MPC with its plans made in the ticks (`[mpc] planner = "tick"`,
+    // the default): a plan begun every fourth tick, 13 solver iterations a
+    // tick.
+    whole_tick(EstimatorKind::Complementary, ControllerKind::Mpc, false);
 }

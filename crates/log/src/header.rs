@@ -171,8 +171,8 @@ impl ChoicesJson {
             lqr_feedforward: self.lqr_feedforward,
             allocation,
             max_torque_nm: self.max_torque_nm,
-            // The MPC's plans depend on its thread's timing: its runs are
-            // not replayed (replay refuses them).
+            // The MPC's settings are the config's `[mpc]`, in the header's
+            // config.
             ..LoopChoices::default()
         })
     }

@@ -5,7 +5,7 @@ use super::control_loop::{ControlLoop, ControllerKind, Law};
 use super::estimator::{
     AccelCompensation, Estimator, EstimatorKind, EstimatorSetup, TiltAxisModel,
 };
-use super::mpc::{InlinePlanner, MpcConfig, MpcTracker, PlanSource, planner_for};
+use super::mpc::{InlinePlanner, MpcConfig, MpcPlacement, MpcTracker, PlanSource, planner_for};
 use super::reference_plan::ReferencePlan;
 use super::safety::{Safety, SafetyLimits};
 use super::supervisor::Supervisor;
@@ -46,21 +46,8 @@ pub struct LoopChoices {
     pub accel_compensation: AccelCompensation,
     /// The MPC's settings (the `[mpc]` section), for `ControllerKind::Mpc`.
     pub mpc: MpcConfig,
-    /// Where the MPC's planner runs.
-    pub mpc_planner: MpcPlannerMode,
     /// The motors' limit, per wheel (`[motors] max_torque_nm`) \[N m\].
     pub max_torque_nm: f64,
-}
-
-/// Where the MPC's planner runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum MpcPlannerMode {
-    /// On its own thread at `mpc.rate_hz` (the robot).
-    #[default]
-    Thread,
-    /// In the loop's thread every `loop_rate / mpc.rate_hz` ticks, on the
-    /// loop's clock (`bbr sim`: deterministic).
-    Inline,
 }
 
 impl Default for LoopChoices {
@@ -76,7 +63,6 @@ impl Default for LoopChoices {
             allocation: AllocationMethod::Clip,
             accel_compensation: AccelCompensation::default(),
             mpc: MpcConfig::default(),
-            mpc_planner: MpcPlannerMode::Thread,
             max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
         }
     }
@@ -208,25 +194,29 @@ fn build_loop_with(
         ControllerKind::Mpc => {
             let cfg = &choices.mpc;
             cfg.validate(lqr.loop_rate_hz)?;
-            let source = match (mpc_source, choices.mpc_planner) {
-                (Some(source), _) => source,
-                (None, MpcPlannerMode::Inline) => {
-                    // On the simulated clock a wall-clock time limit would
+            let source = match mpc_source {
+                Some(source) => source,
+                None => {
+                    // On the loop's clock a wall-clock time limit would
                     // make the run depend on the machine: the iteration
                     // limit alone bounds the solve.
                     let inline = MpcConfig {
                         time_limit_s: f64::INFINITY,
                         ..cfg.clone()
                     };
-                    PlanSource::Inline(InlinePlanner::new(
-                        Box::new(planner_for(model, &inline)?),
-                        cfg.ticks_per_plan(lqr.loop_rate_hz),
-                    ))
+                    let planner = Box::new(planner_for(model, &inline)?);
+                    let ticks = cfg.ticks_per_plan(lqr.loop_rate_hz);
+                    PlanSource::Inline(match cfg.planner {
+                        MpcPlacement::Tick => {
+                            InlinePlanner::spread(planner, ticks, cfg.iterations_per_tick)
+                        }
+                        // The daemon starts the thread and hands the loop
+                        // its end (`build_mpc_loop`); elsewhere (`bbr sim`)
+                        // the whole plan is made in its tick, on the
+                        // loop's clock: deterministic.
+                        MpcPlacement::Thread => InlinePlanner::new(planner, ticks),
+                    })
                 }
-                (None, MpcPlannerMode::Thread) => anyhow::bail!(
-                    "the MPC's planner thread is started by the daemon, which gives the loop \
-                     its plan source (build_mpc_loop)"
-                ),
             };
             Law::Mpc(Box::new(MpcTracker::new(
                 lqr_law()?,

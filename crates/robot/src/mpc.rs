@@ -60,10 +60,39 @@ pub struct MpcConfig {
     /// The solver's time limit per plan \[s\] (clarabel only: the
     /// Riccati solver is bounded by its iteration limit).
     pub time_limit_s: f64,
-    /// The QP solver: `clarabel` (default) or `riccati` (bbr's own,
-    /// allocation-free; issue 18, not yet as exact as clarabel).
+    /// The QP solver: `riccati` (default: bbr's own, allocation-free) or
+    /// `clarabel` (allocates: only with `planner = "thread"`).
     pub solver: bbr_core::mpc::MpcSolverKind,
+    /// Where plans are solved: `tick` (default: in the 200 Hz loop, spread
+    /// over the ticks between plans) or `thread` (a planner thread of its
+    /// own, for problems whose solve does not fit the ticks).
+    pub planner: MpcPlacement,
+    /// With `planner = "tick"`: the solver iterations one tick may run. A
+    /// plan has the ticks up to the next (`loop_rate_hz / rate_hz`) to end;
+    /// `max_iterations` must fit in them.
+    pub iterations_per_tick: u32,
 }
+
+/// Where the MPC's plans are solved (`[mpc] planner`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MpcPlacement {
+    /// In the loop's own tick, a bounded number of solver iterations per
+    /// tick on a fixed schedule: deterministic (`bbr replay` reproduces the
+    /// run), allocation-free with the Riccati solver.
+    #[default]
+    Tick,
+    /// On a thread of its own at `rate_hz`, handing plans to the loop
+    /// through lock-free buffers (`bbr run`; `bbr sim` makes each plan in
+    /// its tick instead).
+    Thread,
+}
+
+/// The solver iterations a tick may run by default: the default
+/// `max_iterations` (50) fits in the four ticks per plan of the default
+/// rates (200 Hz loop, 50 Hz plans). README's Speed gives what a tick's
+/// share costs.
+pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 13;
 
 impl Default for MpcConfig {
     fn default() -> Self {
@@ -87,6 +116,8 @@ impl Default for MpcConfig {
             max_iterations: s.max_iterations,
             time_limit_s: s.time_limit_s,
             solver: s.solver,
+            planner: MpcPlacement::default(),
+            iterations_per_tick: DEFAULT_ITERATIONS_PER_TICK,
         }
     }
 }
@@ -97,8 +128,8 @@ impl Default for MpcConfig {
 pub struct MpcConfigError {
     /// The field (below `mpc.`).
     pub field: &'static str,
-    /// Its value.
-    pub value: f64,
+    /// Its value, as the config spells it.
+    pub value: String,
     /// The rule.
     pub rule: &'static str,
 }
@@ -123,7 +154,7 @@ impl From<MpcSettingsError> for MpcConfigError {
         };
         Self {
             field,
-            value,
+            value: value.to_string(),
             rule: e.rule,
         }
     }
@@ -138,7 +169,7 @@ impl MpcConfig {
         {
             return Err(MpcConfigError {
                 field: "tilt_margin_deg",
-                value: self.tilt_margin_deg,
+                value: self.tilt_margin_deg.to_string(),
                 rule: "must be at least 0 and below tilt_limit_deg",
             });
         }
@@ -172,16 +203,36 @@ impl MpcConfig {
         if !(self.time_limit_s.is_finite() && self.time_limit_s > 0.0) {
             return Err(MpcConfigError {
                 field: "time_limit_s",
-                value: self.time_limit_s,
+                value: self.time_limit_s.to_string(),
                 rule: "must be positive and finite",
             });
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= loop_rate_hz) {
             return Err(MpcConfigError {
                 field: "rate_hz",
-                value: self.rate_hz,
+                value: self.rate_hz.to_string(),
                 rule: "must be positive and at most the loop's rate",
             });
+        }
+        if self.planner == MpcPlacement::Tick {
+            if self.solver != bbr_core::mpc::MpcSolverKind::Riccati {
+                return Err(MpcConfigError {
+                    field: "solver",
+                    value: format!("{:?}", self.solver).to_lowercase(),
+                    rule: "planner = \"tick\" needs solver = \"riccati\" (clarabel allocates and \
+                           solves a plan in one call; use planner = \"thread\" with it)",
+                });
+            }
+            let ticks = self.ticks_per_plan(loop_rate_hz);
+            let budget = u64::from(self.iterations_per_tick) * ticks;
+            if self.iterations_per_tick == 0 || u64::from(self.max_iterations) > budget {
+                return Err(MpcConfigError {
+                    field: "iterations_per_tick",
+                    value: self.iterations_per_tick.to_string(),
+                    rule: "with planner = \"tick\", iterations_per_tick × the ticks per plan \
+                           (loop_rate_hz / rate_hz) must be at least max_iterations",
+                });
+            }
         }
         if !(self.max_plan_age_s.is_finite()
             && self.max_plan_age_s >= 1.0 / self.rate_hz
@@ -189,7 +240,7 @@ impl MpcConfig {
         {
             return Err(MpcConfigError {
                 field: "max_plan_age_s",
-                value: self.max_plan_age_s,
+                value: self.max_plan_age_s.to_string(),
                 rule: "must be at least one plan period and at most the horizon",
             });
         }
@@ -233,46 +284,84 @@ pub struct PlannerInput {
 }
 
 /// Anything that makes plans from planner inputs (the planner, or in tests a
-/// wrapper that slows it down).
+/// wrapper that slows it down): a plan is begun, then advanced a bounded
+/// number of solver iterations at a time until it ends.
 pub trait PlanSolver: Send + 'static {
-    /// One plan.
-    fn solve(&mut self, input: &PlannerInput) -> Result<Plan, MpcError>;
+    /// Begins a plan from `input` (replacing one under way).
+    fn begin(&mut self, input: &PlannerInput) -> Result<(), MpcError>;
+    /// At most `max_iterations` more iterations of the plan begun: the
+    /// plan (or why there is none) once it has ended, `None` while it goes
+    /// on.
+    fn advance(&mut self, max_iterations: u32) -> Option<Result<Plan, MpcError>>;
+    /// Whether a plan begun has not ended.
+    fn is_solving(&self) -> bool;
     /// The planner's settings.
     fn settings(&self) -> &MpcSettings;
+    /// One whole plan.
+    fn solve(&mut self, input: &PlannerInput) -> Result<Plan, MpcError> {
+        self.begin(input)?;
+        self.advance(u32::MAX)
+            .unwrap_or(Err(MpcError::Numerical("the solve did not end")))
+    }
 }
 
 impl PlanSolver for MpcPlanner {
-    fn solve(&mut self, input: &PlannerInput) -> Result<Plan, MpcError> {
-        MpcPlanner::solve(self, input.t_s, &input.estimate, &input.preview)
+    fn begin(&mut self, input: &PlannerInput) -> Result<(), MpcError> {
+        MpcPlanner::begin(self, input.t_s, &input.estimate, &input.preview)
+    }
+    fn advance(&mut self, max_iterations: u32) -> Option<Result<Plan, MpcError>> {
+        MpcPlanner::advance(self, max_iterations)
+    }
+    fn is_solving(&self) -> bool {
+        MpcPlanner::is_solving(self)
     }
     fn settings(&self) -> &MpcSettings {
         MpcPlanner::settings(self)
     }
 }
 
-/// The planner stepped in the loop's own thread on the loop's clock, every
-/// `ticks_per_plan` ticks (for `bbr sim`, where it must be deterministic;
-/// it allocates, so not for the robot's loop).
+/// The planner stepped in the loop's own thread on the loop's clock: a plan
+/// begun every `ticks_per_plan` ticks and, with a per-tick budget, solved
+/// over the ticks up to the next one (`[mpc] planner = "tick"`: the robot's
+/// loop, deterministic, so `bbr replay` reproduces it); without a budget
+/// the whole plan in its tick (`bbr sim`'s stand-in for the planner
+/// thread).
 pub struct InlinePlanner {
     planner: Box<dyn PlanSolver>,
     ticks_per_plan: u64,
+    iterations_per_tick: Option<u32>,
     tick: u64,
 }
 
 impl InlinePlanner {
-    /// Plans every `ticks_per_plan` ticks (the first on the first tick).
+    /// Plans every `ticks_per_plan` ticks (the first on the first tick),
+    /// each solved in its own tick.
     pub fn new(planner: Box<dyn PlanSolver>, ticks_per_plan: u64) -> Self {
         Self {
             planner,
             ticks_per_plan: ticks_per_plan.max(1),
+            iterations_per_tick: None,
             tick: 0,
+        }
+    }
+
+    /// Plans every `ticks_per_plan` ticks, each solved at most
+    /// `iterations_per_tick` solver iterations per tick (at least 1).
+    pub fn spread(
+        planner: Box<dyn PlanSolver>,
+        ticks_per_plan: u64,
+        iterations_per_tick: u32,
+    ) -> Self {
+        Self {
+            iterations_per_tick: Some(iterations_per_tick.max(1)),
+            ..Self::new(planner, ticks_per_plan)
         }
     }
 }
 
 /// Where the plans come from.
 pub enum PlanSource {
-    /// Stepped in the loop (`bbr sim`).
+    /// Stepped in the loop (`[mpc] planner = "tick"`, and `bbr sim`).
     Inline(InlinePlanner),
     /// A planner on another thread (`bbr run`), through lock-free buffers
     /// (the daemon's `mpc_thread`).
@@ -312,6 +401,9 @@ pub struct MpcCounters {
     pub plans: u64,
     /// Inline solves that failed (a thread counts its own).
     pub solve_failures: u64,
+    /// Inline solves stopped by the iteration limit (no plan from them: the
+    /// loop goes on with the last plan, then falls back).
+    pub capped_solves: u64,
     /// Ticks that tracked a plan.
     pub tracking_ticks: u64,
     /// Ticks that fell back to the LQR set point (no plan, or too old).
@@ -405,12 +497,32 @@ impl MpcTracker {
                 let due = inline.tick % inline.ticks_per_plan == 0;
                 inline.tick += 1;
                 if due {
-                    match inline.planner.solve(&make_input(self.seq)) {
-                        Ok(plan) => {
+                    if inline.planner.is_solving() {
+                        // Not ended by its next plan's tick (the iteration
+                        // limit is above the ticks' budget): given up.
+                        self.counters.capped_solves += 1;
+                    }
+                    if inline.planner.begin(&make_input(self.seq)).is_err() {
+                        self.counters.solve_failures += 1;
+                    }
+                }
+                if inline.planner.is_solving() {
+                    // The first plan is made whole in its tick: on the robot
+                    // the loop ticks in idle before it is armed, and a run
+                    // released at once (`bbr sim`, `--virtual`) has a plan
+                    // from its first tick, not a tick late on the LQR.
+                    let budget = match (&self.plan, inline.iterations_per_tick) {
+                        (Some(_), Some(per_tick)) => per_tick,
+                        _ => u32::MAX,
+                    };
+                    match inline.planner.advance(budget) {
+                        None => {}
+                        Some(Ok(plan)) => {
                             self.plan = Some(plan);
                             self.counters.plans += 1;
                         }
-                        Err(_) => self.counters.solve_failures += 1,
+                        Some(Err(e)) if e.is_capped() => self.counters.capped_solves += 1,
+                        Some(Err(_)) => self.counters.solve_failures += 1,
                     }
                 }
             }

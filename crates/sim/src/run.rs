@@ -16,7 +16,7 @@ use crate::virtual_link::VirtualLink;
 use bbr_core::reference::ReferenceLimits;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_plant::{BallBot, Kinematics, ModelParams};
-use bbr_robot::assemble::{LoopChoices, MpcPlannerMode, build_loop, supervise};
+use bbr_robot::assemble::{LoopChoices, build_loop, supervise};
 use bbr_robot::driver::{LoopSettings, NoPort, Ports, run_loop};
 use bbr_robot::loop_record::LoopRecord;
 use bbr_robot::lqr_design::LqrConfig;
@@ -69,16 +69,12 @@ impl TimedReference for Scenario {
 pub fn build_supervisor(setup: &SimSetup, scenario: &Scenario) -> anyhow::Result<Supervisor> {
     let model = BallBot::new(setup.params, setup.kinematics);
     // The MPC's planner is stepped on the simulated clock: deterministic.
-    let choices = LoopChoices {
-        mpc_planner: MpcPlannerMode::Inline,
-        ..setup.choices.clone()
-    };
-    let control = build_loop(&model, &setup.lqr, &choices, &setup.profile)?;
+    let control = build_loop(&model, &setup.lqr, &setup.choices, &setup.profile)?;
     let supervisor = supervise(
         control,
         &model,
         &setup.lqr,
-        &choices,
+        &setup.choices,
         setup.safety,
         setup.reference,
     )?;

@@ -91,13 +91,11 @@ pub enum MpcSolverKind {
     /// bbr's own: a primal-dual interior-point method whose Newton steps are
     /// solved by a Riccati recursion over the horizon (O(N)), on fixed-size
     /// blocks allocated at construction, warm-started from the previous plan
-    /// shifted by a step. Allocates nothing while it solves. Not the
-    /// default yet: it does not reach the agreement with clarabel that
-    /// issue 18 asks (1e-6 in the first input; ~2e-3 on the worst of the
-    /// 1000 plans of `tests/mpc_agreement.rs`).
+    /// shifted by a step. Allocates nothing while it solves, and a solve
+    /// can be spread over calls (the loop's ticks). The default.
+    #[default]
     Riccati,
     /// clarabel on the sparse QP (the reference; allocates while it solves).
-    #[default]
     Clarabel,
 }
 

@@ -27,7 +27,7 @@ use bbr_io::{
 };
 use bbr_plant::model3d::State;
 use bbr_plant::sensors::profile::SensorProfile;
-use bbr_robot::assemble::{LoopChoices, MpcPlannerMode};
+use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::driver::{CommandSource, LoopEnd, RecordSink, TelemetrySink};
 use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
@@ -455,8 +455,6 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         lqr_feedforward: c.lqr_feedforward,
         allocation: c.allocation_method(),
         mpc: loaded.config.mpc.clone(),
-        // In real time the planner has its own thread.
-        mpc_planner: MpcPlannerMode::Thread,
         max_torque_nm: loaded.config.motors.max_torque_nm,
         accel_compensation: AccelCompensation::default(),
     })
@@ -703,6 +701,7 @@ fn summarize<L>(
         1.0,
     );
     loop_figures.faults = judge.faults();
+    loop_figures.mpc = r.supervisor.control().mpc_counters();
     RunSummary {
         loop_figures,
         link,

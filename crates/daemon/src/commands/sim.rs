@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use bbr_core::control::AllocationMethod;
 use bbr_core::control::qp_allocate::DEFAULT_YAW_WEIGHT;
 use bbr_log::LogWriter;
-use bbr_robot::assemble::{LoopChoices, MpcPlannerMode};
+use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
 use bbr_robot::settings::AllocationKind;
@@ -195,7 +195,6 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
                 },
             },
             mpc: loaded.config.mpc.clone(),
-            mpc_planner: MpcPlannerMode::Inline,
             max_torque_nm: loaded.config.motors.max_torque_nm,
             accel_compensation: args.accel_compensation,
         },

@@ -14,10 +14,10 @@
 //! LQR (see [`bbr_robot::mpc`]).
 
 use bbr_core::mpc::Plan;
-use bbr_robot::assemble::{LoopChoices, MpcPlannerMode, build_loop, build_mpc_loop};
+use bbr_robot::assemble::{LoopChoices, build_loop, build_mpc_loop};
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::mpc::{
-    MpcThreadCounts, PlanChannel, PlanSolver, PlanSource, PlannerInput, planner_for,
+    MpcPlacement, MpcThreadCounts, PlanChannel, PlanSolver, PlanSource, PlannerInput, planner_for,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -222,7 +222,7 @@ pub fn build_threaded_loop(
     choices: &LoopChoices,
     profile: &bbr_plant::sensors::profile::SensorProfile,
 ) -> anyhow::Result<bbr_robot::control_loop::ControlLoop> {
-    if choices.controller != ControllerKind::Mpc || choices.mpc_planner != MpcPlannerMode::Thread {
+    if choices.controller != ControllerKind::Mpc || choices.mpc.planner != MpcPlacement::Thread {
         return build_loop(model, lqr, choices, profile);
     }
     let cfg = &choices.mpc;

@@ -12,6 +12,7 @@
 //! as NaN and matches any non-finite replayed value.
 
 use crate::config::Config;
+use bbr_log::header::LogClock;
 use bbr_log::json_schema::STATE_FIELDS;
 use bbr_log::{LogFile, LogHeader, ReadError, Recovery};
 use bbr_plant::BallBot;
@@ -20,6 +21,7 @@ use bbr_robot::assemble::{LoopChoices, build_loop};
 use bbr_robot::control_loop::{ControlLoop, ControllerKind, TickOutput};
 use bbr_robot::loop_record::LoopRecord;
 use bbr_robot::lqr_design::LqrConfig;
+use bbr_robot::mpc::MpcPlacement;
 use bbr_robot::safety::Mode;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -102,6 +104,9 @@ pub struct Replayer {
     control: ControlLoop,
     /// The filters as built: what the daemon's reset restores.
     pristine: bbr_robot::control_loop::LoopFilters,
+    /// The MPC law while another controller runs: the daemon keeps it, with
+    /// its planner's state, to switch back to.
+    spare_mpc: Option<bbr_robot::control_loop::Law>,
     controller: ControllerKind,
     /// The mode after the tick before (a reset shows as fault → not fault).
     last_mode: Option<bbr_robot::safety::Mode>,
@@ -135,17 +140,30 @@ fn same(logged: f64, replayed: f64) -> bool {
     logged.to_bits() == replayed.to_bits() || (logged.is_nan() && !replayed.is_finite())
 }
 
+/// Why an MPC run on `clock` with `planner` cannot be replayed, if it
+/// cannot: the daemon's plans are made in its ticks from what the log holds
+/// (`planner = "tick"`), but not on a planner thread, and `bbr sim`'s plans
+/// see the scenario's reference over the horizon, which the log does not
+/// hold.
+fn mpc_unreplayable(clock: LogClock, planner: MpcPlacement) -> Option<&'static str> {
+    match (clock, planner) {
+        (LogClock::Wall, MpcPlacement::Tick) => None,
+        (LogClock::Wall, MpcPlacement::Thread) => Some(
+            "an MPC run of the daemon with planner = \"thread\": its plans came from a solver \
+             thread in real time, which a replay cannot reproduce (with the default planner = \
+             \"tick\" the plans are made in the loop's ticks and replay bit for bit)",
+        ),
+        (LogClock::Simulated, _) => Some(
+            "an MPC run of bbr sim: its plans previewed the scenario's reference over the \
+             horizon, which the log does not hold (the daemon's MPC runs, which plan from the \
+             logged reference, replay bit for bit)",
+        ),
+    }
+}
+
 impl Replayer {
     /// The loop of `header`, named `origin` in errors.
     pub fn new(header: &LogHeader, origin: &str) -> Result<Self, ReplayError> {
-        if header.choices.controller == ControllerKind::Mpc {
-            return Err(ReplayError::Build {
-                path: origin.to_string(),
-                message: "an MPC run: its plans came from a solver thread in real time, \
-                          which a replay cannot reproduce"
-                    .into(),
-            });
-        }
         let config =
             Config::from_toml(&header.config_toml, &header.config_origin).map_err(|e| {
                 ReplayError::Config {
@@ -166,19 +184,34 @@ impl Replayer {
                 ),
             });
         }
+        // The MPC's settings are the config's `[mpc]` (the header's choices
+        // leave them out).
+        let choices = LoopChoices {
+            mpc: config.mpc.clone(),
+            ..header.choices.clone()
+        };
+        if choices.controller == ControllerKind::Mpc {
+            if let Some(why) = mpc_unreplayable(header.clock, choices.mpc.planner) {
+                return Err(ReplayError::Build {
+                    path: origin.to_string(),
+                    message: why.into(),
+                });
+            }
+        }
         let model = BallBot::new(params.model, header.kinematics);
         let build = |e: anyhow::Error| ReplayError::Build {
             path: origin.to_string(),
             message: format!("{e:#}"),
         };
-        let control = build_loop(&model, &config.lqr, &header.choices, &header.sensor_profile)
-            .map_err(build)?;
+        let control =
+            build_loop(&model, &config.lqr, &choices, &header.sensor_profile).map_err(build)?;
         Ok(Self {
             origin: origin.to_string(),
             model,
             lqr: config.lqr,
-            choices: header.choices.clone(),
+            choices,
             pristine: control.filters(),
+            spare_mpc: None,
             control,
             last_mode: None,
             controller: header.choices.controller,
@@ -200,13 +233,22 @@ impl Replayer {
             controller,
             ..self.choices.clone()
         };
-        let law = build_law(&self.model, &self.lqr, &choices, controller).map_err(|e| {
-            ReplayError::Build {
-                path: self.origin.clone(),
-                message: format!("the {} controller: {e:#}", controller.name()),
+        let law = match self.spare_mpc.take() {
+            Some(mpc) if controller == ControllerKind::Mpc => mpc,
+            spare => {
+                self.spare_mpc = spare;
+                build_law(&self.model, &self.lqr, &choices, controller).map_err(|e| {
+                    ReplayError::Build {
+                        path: self.origin.clone(),
+                        message: format!("the {} controller: {e:#}", controller.name()),
+                    }
+                })?
             }
-        })?;
-        self.control.replace_law(law);
+        };
+        let old = self.control.replace_law(law);
+        if old.kind() == ControllerKind::Mpc {
+            self.spare_mpc = Some(old);
+        }
         self.controller = controller;
         Ok(())
     }
@@ -231,8 +273,12 @@ impl Replayer {
             && rec.mode != bbr_robot::safety::Mode::Fault;
         if reset {
             self.control.reset_filters(&self.pristine);
+            // The daemon's reset restores every law as built but the MPC,
+            // which keeps its planner (and its plan) as it is.
             let current = self.controller;
-            self.switch_controller(current)?;
+            if current != ControllerKind::Mpc {
+                self.switch_controller(current)?;
+            }
         }
         if rec.controller != self.controller {
             self.switch_controller(rec.controller)?;
