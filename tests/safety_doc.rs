@@ -58,7 +58,11 @@ fn every_row_of_the_safety_table_names_a_test_that_exists() {
             Err(e) => missing.push(format!("{file}: {e}")),
         }
     }
-    assert!(missing.is_empty(), "rows without a test:\n{}", missing.join("\n"));
+    assert!(
+        missing.is_empty(),
+        "rows without a test:\n{}",
+        missing.join("\n")
+    );
 }
 
 #[test]
