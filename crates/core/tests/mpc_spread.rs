@@ -59,7 +59,14 @@ fn a_plan_spread_over_calls_is_the_plan_made_at_once() {
             alloc_common::counted(&mut allocations, || spread(&mut by_three, input, 3));
         let parts = parts.unwrap_or_else(|e| panic!("plan {i}, spread: {e}"));
         assert_eq!(parts.iterations, whole.iterations, "plan {i}");
-        assert_eq!(calls, whole.iterations.div_ceil(3).max(1), "plan {i}");
+        // Three iterations a call (a warm start given up for a cold one
+        // takes a call's share too).
+        let least = whole.iterations.div_ceil(3).max(1);
+        assert!(
+            (least..=least + 1).contains(&calls),
+            "plan {i}: {calls} calls for {} iterations",
+            whole.iterations
+        );
         for k in 0..=whole.len {
             for j in 0..8 {
                 assert_eq!(

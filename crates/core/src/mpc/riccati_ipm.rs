@@ -78,6 +78,8 @@ type Vec6 = SVector<f64, 6>;
 
 /// The complementarity a warm start's cone pairs are pushed back to.
 pub(crate) const WARM_MU: f64 = 1e-4;
+/// The iterations a warm start is given before the solve starts again cold.
+const WARM_PATIENCE: u32 = 12;
 /// The dual residual's tolerance relative to the primal's (see the module
 /// documentation: the reduced system's multipliers stall).
 const DUAL_TOLERANCE_FACTOR: f64 = 1e4;
@@ -353,6 +355,8 @@ impl SparseA {
 struct Progress {
     iterations: u32,
     best_merit: f64,
+    /// Whether the iterate still descends from a warm start.
+    warm: bool,
 }
 
 /// The solver for one QP, with every buffer allocated.
@@ -523,19 +527,24 @@ impl RiccatiIpm {
             // ½ rᵀ W r = −½ qᵀ r.
             self.cost_constant -= 0.5 * self.q_x[k - 1].dot(&r);
         }
-        match shift {
-            Some(s) if self.has_solution && s < n => self.warm_start(s),
+        let warm = match shift {
+            Some(s) if self.has_solution && s < n => {
+                self.warm_start(s);
+                true
+            }
             _ => {
                 if let Err(e) = self.cold_start() {
                     self.has_solution = false;
                     self.progress = None;
                     return Err(e);
                 }
+                false
             }
-        }
+        };
         self.progress = Some(Progress {
             iterations: 0,
             best_merit: f64::INFINITY,
+            warm,
         });
         Ok(())
     }
@@ -565,6 +574,7 @@ impl RiccatiIpm {
         let Progress {
             mut iterations,
             mut best_merit,
+            mut warm,
         } = progress;
         let mut taken = 0u32;
         loop {
@@ -605,10 +615,24 @@ impl RiccatiIpm {
                 self.progress = Some(Progress {
                     iterations,
                     best_merit,
+                    warm,
                 });
                 break None;
             }
             taken += 1;
+            if warm && iterations == WARM_PATIENCE {
+                // A warm start that has not converged by now is a poor one
+                // (the estimate moved the problem far from the last plan):
+                // the cold start converges in at most ~20 iterations where
+                // such a warm start can take 60 (the move under the
+                // thesis's noise). The iterations count on, within the cap.
+                warm = false;
+                best_merit = f64::INFINITY;
+                if let Err(e) = self.cold_start() {
+                    break Some((IpmStatus::Failed(e), iterations));
+                }
+                continue;
+            }
             let mu = gap / degree;
             if let Err(e) = self.scale() {
                 break Some(fail(self, IpmStatus::Failed(e), iterations));
