@@ -29,6 +29,22 @@ struct Run {
 }
 
 fn run_move(config: &Config, controller: ControllerKind) -> Run {
+    run_move_with(
+        config,
+        controller,
+        EstimatorKind::Truth,
+        SensorProfile::off(),
+        "off",
+    )
+}
+
+fn run_move_with(
+    config: &Config,
+    controller: ControllerKind,
+    estimator: EstimatorKind,
+    profile: SensorProfile,
+    noise_name: &str,
+) -> Run {
     let params = config.robot_params().unwrap().model;
     let setup = SimSetup {
         params,
@@ -36,12 +52,12 @@ fn run_move(config: &Config, controller: ControllerKind) -> Run {
         lqr: config.lqr.clone(),
         choices: LoopChoices {
             controller,
-            estimator: EstimatorKind::Truth,
+            estimator,
             mpc: config.mpc.clone(),
             ..LoopChoices::default()
         },
-        profile: SensorProfile::off(),
-        noise_name: "off".into(),
+        profile,
+        noise_name: noise_name.into(),
         seed: 1,
         safety: bbr_robot::safety::SafetyLimits::default(),
         reference: bbr_robot::settings::ReferenceConfig::default()
@@ -113,6 +129,7 @@ fn the_mpc_arrives_sooner_within_the_limits() {
         counters.solve_failures,
         counters.fallback_ticks,
     );
+    assert_eq!(counters.capped_solves, 0);
     assert!(!mpc.summary.fell);
     assert!(mpc.peak_tilt_deg <= 10.0, "tilt {} deg", mpc.peak_tilt_deg);
     assert!(
@@ -127,4 +144,44 @@ fn the_mpc_arrives_sooner_within_the_limits() {
     assert_eq!(counters.fallback_ticks, 0);
     assert!(t(&mpc) < t(&lqr), "mpc {} s, lqr {} s", t(&mpc), t(&lqr));
     assert!(t(&mpc) < t(&siso), "mpc {} s, siso {} s", t(&mpc), t(&siso));
+}
+
+/// Under the thesis's noise (complementary filter) the estimate moves the
+/// problem between plans, and a plan warm-started from the last one shifted
+/// can need 60 iterations where a cold start needs 20: the in-tick planner
+/// (50 iterations at most, 13 a tick) then gave up 20 of the move's 500
+/// plans and arrived at 4.77 s. A warm start that has not converged in 12
+/// iterations is now restarted cold (`WARM_PATIENCE`): no plan is given up,
+/// and the move arrives with clarabel's (3.85 s, `bbr sim --scenario move
+/// --controller mpc --noise thesis` with `[mpc] solver = "clarabel"`,
+/// `planner = "thread"`; 3.91 s with bbr's solver).
+#[test]
+fn under_the_thesis_noise_the_in_tick_planner_gives_up_no_plan() {
+    let config = Config::load_or_embedded(None).unwrap();
+    let mpc = run_move_with(
+        &config,
+        ControllerKind::Mpc,
+        EstimatorKind::Complementary,
+        SensorProfile::thesis(),
+        "thesis",
+    );
+    let counters = mpc.summary.mpc.unwrap();
+    let arrival_s = mpc
+        .summary
+        .position_settling_time_s
+        .unwrap_or(f64::INFINITY);
+    println!(
+        "move under the thesis noise: arrival {arrival_s:.3} s, {} plans, {} capped, {} failed, \
+         {} fallback ticks, peak true tilt {:.2} deg",
+        counters.plans,
+        counters.capped_solves,
+        counters.solve_failures,
+        counters.fallback_ticks,
+        mpc.peak_tilt_deg
+    );
+    assert!(!mpc.summary.fell);
+    assert_eq!(counters.capped_solves, 0);
+    assert_eq!(counters.solve_failures, 0);
+    assert_eq!(counters.fallback_ticks, 0);
+    assert!(arrival_s < 4.2, "arrival {arrival_s} s");
 }

@@ -143,8 +143,13 @@ fn print_summary(s: &Summary) {
     );
     if let Some(m) = &s.mpc {
         println!(
-            "  mpc:                  {} plans, {} failed solves; {} ticks on a plan, {} on the LQR fallback ({} fallbacks)",
-            m.plans, m.solve_failures, m.tracking_ticks, m.fallback_ticks, m.fallback_events
+            "  mpc:                  {} plans, {} capped and {} failed solves; {} ticks on a plan, {} on the LQR fallback ({} fallbacks)",
+            m.plans,
+            m.capped_solves,
+            m.solve_failures,
+            m.tracking_ticks,
+            m.fallback_ticks,
+            m.fallback_events
         );
     }
 }
