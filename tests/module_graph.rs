@@ -219,5 +219,9 @@ fn each_crate_touches_only_what_its_place_allows() {
 fn the_daemon_crate_holds_threads_ports_config_and_cli_only() {
     let graph = module_graph(&root().join("crates/daemon/src"));
     let tops: Vec<&str> = graph.keys().map(String::as_str).collect();
-    assert_eq!(tops, ["commands", "config", "daemon_config", "runtime"]);
+    // `logging`: the tracing subscriber of the binary (issue 19).
+    assert_eq!(
+        tops,
+        ["commands", "config", "daemon_config", "logging", "runtime"]
+    );
 }

@@ -67,6 +67,12 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 /// `bbr replay FILE --summary-json -`, which must exit 0 (identical).
 fn replay(log: &std::path::Path) -> Value {
+    replay_exiting(log, 0)
+}
+
+/// `bbr replay FILE --summary-json -`, which must exit `code` (3: what was
+/// read is identical, but the file was cut short, so not verified).
+fn replay_exiting(log: &std::path::Path, code: i32) -> Value {
     let out = Command::new(BBR)
         .arg("replay")
         .arg(log)
@@ -74,7 +80,7 @@ fn replay(log: &std::path::Path) -> Value {
         .output()
         .expect("bbr replay");
     assert!(
-        out.status.success(),
+        out.status.code() == Some(code),
         "bbr replay {}: {}\n{}",
         log.display(),
         out.status,
@@ -99,7 +105,9 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGKILL) }, 0);
     let status = wait(&mut child, Duration::from_secs(5));
     assert!(!status.success());
-    let replay = replay(&log);
+    // Cut short by the kill: what was read replays identically, but the
+    // file has no summary to check it against (exit 3, issue 19).
+    let replay = replay_exiting(&log, 3);
     assert_eq!(replay["complete_file"], false, "{replay}");
     assert_eq!(replay["identical"], true, "{replay}");
     let last_s = replay["last_t_ns"].as_u64().unwrap() as f64 * 1e-9;
