@@ -70,8 +70,8 @@ fn replay(log: &std::path::Path) -> Value {
     replay_exiting(log, 0)
 }
 
-/// `bbr replay FILE --summary-json -`, which must exit `code` (3: what was
-/// read is identical, but the file was cut short, so not verified).
+/// `bbr replay FILE --summary-json -`, which must exit `code` (3: every
+/// tick read matched, but the file was cut short, so it is not verified).
 fn replay_exiting(log: &std::path::Path, code: i32) -> Value {
     let out = Command::new(BBR)
         .arg("replay")
@@ -109,7 +109,9 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
     // file has no summary to check it against (exit 3, issue 19).
     let replay = replay_exiting(&log, 3);
     assert_eq!(replay["complete_file"], false, "{replay}");
-    assert_eq!(replay["identical"], true, "{replay}");
+    assert_eq!(replay["verdict"], "unverified", "{replay}");
+    assert_eq!(replay["ticks_mismatched"], 0, "{replay}");
+    assert_eq!(replay["first_mismatch"], Value::Null, "{replay}");
     let last_s = replay["last_t_ns"].as_u64().unwrap() as f64 * 1e-9;
     // The loop started after the daemon's set-up (~0.1-0.5 s): at least
     // 3.9 - 0.5 - 1 s of it must be there.

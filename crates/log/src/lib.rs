@@ -26,6 +26,6 @@ pub mod writer;
 
 pub use crate::json_schema::LogError;
 pub use header::LogHeader;
-pub use read::{BadChunk, LogFile, ReadError, RecoverError, Recovery, write_recovered};
-pub use verify::FileCounts;
+pub use read::{LogFile, ReadError, RecoverError, write_recovered};
+pub use verify::{BadChunk, FileCounts, Recovery};
 pub use writer::{LogWriter, WriterStats};

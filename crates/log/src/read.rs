@@ -10,10 +10,10 @@
 
 use super::header::{HEADER_METADATA, LogHeader, STATS_METADATA};
 use super::messages::{DecodeError, Fields, TOPICS, TickParts};
-use super::verify::FileCounts;
+use super::verify::{BadChunk, FileCounts, Recovery};
 use bbr_robot::loop_record::LoopRecord;
 use mcap::records::Record;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// A log that cannot be read; each names the file.
@@ -69,57 +69,12 @@ pub enum ReadError {
     },
 }
 
-/// How much of a log was read.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Recovery {
-    /// Whether the file is complete (footer and end magic present).
-    pub complete: bool,
-    /// Chunks read whole.
-    pub chunks: u64,
-    /// Messages in them.
-    pub messages: u64,
-    /// Records (ticks) rebuilt.
-    pub records: u64,
-    /// The first and last record's time \[ns\].
-    pub first_t_ns: Option<u64>,
-    /// See `first_t_ns`.
-    pub last_t_ns: Option<u64>,
-    /// Why reading stopped before the data's end, on a cut file (the
-    /// reader's error at the truncation).
-    pub stopped_by: Option<String>,
-    /// The file's size \[bytes\].
-    pub file_bytes: u64,
-    /// The end metadata (`bbr.log_stats`: records, dropped, messages per
-    /// topic), on a complete file.
-    pub end_stats: Option<BTreeMap<String, String>>,
-    /// Messages read per topic (the log's own topics only).
-    pub messages_per_topic: BTreeMap<String, u64>,
-    /// The chunks that did not read, skipped.
-    pub bad_chunks: Vec<BadChunk>,
-    /// What the file says it holds (a complete file with a summary).
-    pub in_file: Option<FileCounts>,
-    /// Why the summary of a complete file does not read.
-    pub summary_error: Option<String>,
-}
-
 impl Recovery {
     /// Why this read is not the whole log (empty: it is): see
     /// [`super::verify::problems`].
     pub fn problems(&self) -> Vec<String> {
         super::verify::problems(self)
     }
-}
-
-/// A chunk that did not read (its CRC, its compression or its records).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct BadChunk {
-    /// Its place among the file's chunks, from 0.
-    pub index: u64,
-    /// Where its record starts in the file \[bytes\] (known when read by
-    /// the summary's index).
-    pub offset: Option<u64>,
-    /// What the reader said.
-    pub reason: String,
 }
 
 /// A log file in memory, its header read.
