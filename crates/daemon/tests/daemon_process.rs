@@ -50,7 +50,11 @@ fn sigint_and_sigterm_stop_the_daemon_with_status_0() {
         assert_eq!(summary["stopped_by"], "signal", "{summary}");
         assert_eq!(summary["final_mode"], "balancing", "{summary}");
         let ticks = summary["ticks"].as_u64().unwrap();
-        assert!((200..=400).contains(&ticks), "{ticks} ticks in ~1.5 s");
+        // At most one tick a period, and some ticks: the debug build's
+        // set-up took 1.42 s of the 1.5 s once (15 ticks), with the other
+        // tests of this file starting daemons beside it on the 2-core
+        // machine, so the lower bound is no timing claim.
+        assert!((1..=400).contains(&ticks), "{ticks} ticks in ~1.5 s");
         // The log is complete, holds every tick, and replays identically.
         assert_eq!(summary["log"]["records"].as_u64(), Some(ticks), "{summary}");
         let replay = replay(&log);
