@@ -463,6 +463,31 @@ impl MotionProfile {
         }
     }
 
+    /// The same move braked at `t_s`: the cruise cut short there, so that
+    /// the deceleration half starts at `t_s` and the move stops early, at
+    /// the new [`target_m`](Self::target_m). Up to `t_s` the two profiles
+    /// are the same; position, velocity, acceleration and jerk stay
+    /// continuous and every bound holds, since the braked profile is the
+    /// same 15 segments with a shorter `t4`. `None` unless `t_s` lies in the
+    /// cruise (`t_acc ≤ t_s ≤ t_acc + t4`, `t_acc = 4 t1 + 2 t2 + t3`): a
+    /// move still accelerating or already decelerating cannot be braked so.
+    pub fn braked_at(&self, t_s: f64) -> Option<Self> {
+        let [t1, t2, t3, t4] = self.durations_s;
+        let t_acc = 4.0 * t1 + 2.0 * t2 + t3;
+        if self.duration_s == 0.0 || !(t_s >= t_acc && t_s <= t_acc + t4) {
+            return None;
+        }
+        let cruise_s = t_s - t_acc;
+        let distance_m = self.peak_velocity_m_s * (t_acc + cruise_s);
+        Some(Self {
+            target_m: self.start_m + self.direction * distance_m,
+            distance_m,
+            durations_s: [t1, t2, t3, cruise_s],
+            duration_s: 2.0 * t_acc + cruise_s,
+            ..*self
+        })
+    }
+
     /// The move's duration `T = 8 t1 + 4 t2 + 2 t3 + t4`, s.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
@@ -646,6 +671,23 @@ impl PlanarMotionProfile {
     pub fn along(&self) -> &MotionProfile {
         &self.along
     }
+
+    /// The same move braked at `t_s` (see [`MotionProfile::braked_at`]):
+    /// it stops early on the same line; `None` unless `t_s` is in the cruise.
+    pub fn braked_at(&self, t_s: f64) -> Option<Self> {
+        let along = self.along.braked_at(t_s)?;
+        let d = along.target_m();
+        Some(Self {
+            target_m: [0, 1].map(|i| self.start_m[i] + self.unit[i] * d),
+            along,
+            ..*self
+        })
+    }
+
+    /// The set point (x, y), m.
+    pub fn target_m(&self) -> [f64; 2] {
+        self.target_m
+    }
 }
 
 #[cfg(test)]
@@ -680,6 +722,41 @@ mod tests {
         // The middle is exactly half way.
         let m = p.sample(0.5 * p.duration_s());
         assert!((m.position_m - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_braked_move_is_the_same_until_the_brake_then_stops_within_the_bounds() {
+        let l = ReferenceLimits::builder().build().unwrap();
+        let p = MotionProfile::plan(0.0, 5.0, &l).unwrap();
+        assert!(p.braked_at(0.1).is_none(), "still accelerating");
+        assert!(p.braked_at(p.duration_s() - 0.1).is_none(), "decelerating");
+        let t_brake = 2.0;
+        let b = p.braked_at(t_brake).unwrap();
+        let at_brake_m = p.sample(t_brake).position_m;
+        assert!(
+            b.target_m() < 5.0 && b.target_m() > at_brake_m,
+            "{}",
+            b.target_m()
+        );
+        let dt = 0.001;
+        let mut prev = b.sample(0.0);
+        let mut t = dt;
+        while t < b.duration_s() + 0.1 {
+            let s = b.sample(t);
+            if t <= t_brake {
+                let q = p.sample(t);
+                assert!((s.position_m - q.position_m).abs() < 1e-9, "t = {t}");
+                assert!((s.velocity_m_s - q.velocity_m_s).abs() < 1e-9, "t = {t}");
+            }
+            assert!(s.velocity_m_s.abs() <= 1.0 + 1e-9, "t = {t}: {s}");
+            assert!(s.acceleration_m_s2.abs() <= 4.0 + 1e-9, "t = {t}: {s}");
+            assert!((s.velocity_m_s - prev.velocity_m_s).abs() <= 4.0 * dt + 1e-9);
+            assert!((s.acceleration_m_s2 - prev.acceleration_m_s2).abs() <= 50.0 * dt + 1e-9);
+            prev = s;
+            t += dt;
+        }
+        assert_eq!(prev.position_m, b.target_m());
+        assert_eq!(prev.velocity_m_s, 0.0);
     }
 
     #[test]

@@ -116,8 +116,21 @@ impl Loaded {
     pub fn embedded() -> Result<Self> {
         let config =
             Config::from_toml(crate::config::EMBEDDED_CONFIG, crate::config::EMBEDDED_NAME)?;
+        Ok(Self::new(config)?)
+    }
+
+    /// `config` and the model it describes, with the file's kinematics.
+    pub fn new(config: Config) -> Result<Self, bbr_plant::ConfigError> {
+        Self::with_kinematics(config, None)
+    }
+
+    /// `config` and its model, with `kinematics` in place of the file's.
+    fn with_kinematics(
+        config: Config,
+        kinematics: Option<Kinematics>,
+    ) -> Result<Self, bbr_plant::ConfigError> {
         let params = config.robot_params()?;
-        let model = BallBot::new(params.model, config.model.kinematics);
+        let model = BallBot::new(params.model, kinematics.unwrap_or(config.model.kinematics));
         Ok(Self {
             config,
             params,
@@ -167,18 +180,11 @@ impl ModelArgs {
     /// Loads the configuration and builds the model.
     pub fn load(&self) -> Result<Loaded> {
         let config = Config::load_or_embedded(self.config.config.as_deref())?;
-        let params = config.robot_params()?;
-        let kinematics = match self.kinematics {
-            Some(KinematicsArg::Physical) => Kinematics::Physical,
-            Some(KinematicsArg::Thesis) => Kinematics::Thesis,
-            None => config.model.kinematics,
-        };
-        let model = BallBot::new(params.model, kinematics);
-        Ok(Loaded {
-            config,
-            params,
-            model,
-        })
+        let kinematics = self.kinematics.map(|k| match k {
+            KinematicsArg::Physical => Kinematics::Physical,
+            KinematicsArg::Thesis => Kinematics::Thesis,
+        });
+        Ok(Loaded::with_kinematics(config, kinematics)?)
     }
 }
 
