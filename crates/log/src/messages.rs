@@ -208,6 +208,7 @@ fn fault_kind(f: Option<&FaultReason>) -> &'static str {
         Some(FaultReason::MotorFault { .. }) => "motor_fault",
         Some(FaultReason::CurrentMismatch { .. }) => "current_mismatch",
         Some(FaultReason::NonFinite) => "non_finite",
+        Some(FaultReason::NonFiniteCurrent { .. }) => "non_finite_current",
         Some(FaultReason::OverrunStreak { .. }) => "overrun_streak",
     }
 }
@@ -512,7 +513,7 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
         (
             "fault_kind",
             string(
-                "The fault's kind (none, tilt_limit, sensor_silent, stale_data, motor_fault, current_mismatch, non_finite, overrun_streak)",
+                "The fault's kind (none, tilt_limit, sensor_silent, stale_data, motor_fault, current_mismatch, non_finite, overrun_streak, non_finite_current)",
             ),
         ),
         (
@@ -1038,6 +1039,9 @@ fn fault_of(f: &Fields<'_>, v: &Value) -> Result<FaultReason, DecodeError> {
             measured_a: g.f64("measured_a")?,
         },
         "non_finite" => FaultReason::NonFinite,
+        "non_finite_current" => FaultReason::NonFiniteCurrent {
+            wheel: usize::try_from(g.u64("wheel")?).map_err(|e| g.err(format!("`wheel`: {e}")))?,
+        },
         "overrun_streak" => FaultReason::OverrunStreak {
             ticks: u32::try_from(g.u64("ticks")?).map_err(|e| g.err(format!("`ticks`: {e}")))?,
         },

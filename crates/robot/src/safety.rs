@@ -63,6 +63,13 @@ pub enum FaultReason {
     },
     /// A NaN or infinity in the estimate or the command.
     NonFinite,
+    /// A NaN or infinite wheel current (commanded or measured), or one so
+    /// large that its low-pass overflows: the current-mismatch check cannot
+    /// judge it, so it is a fault of its own (the filter does not take it).
+    NonFiniteCurrent {
+        /// The wheel (0-2).
+        wheel: usize,
+    },
     /// Too many ticks in a row overran their deadline.
     OverrunStreak {
         /// How many.
@@ -98,6 +105,11 @@ impl std::fmt::Display for FaultReason {
                 wheel + 1
             ),
             FaultReason::NonFinite => write!(f, "a NaN or infinity in the estimate or the command"),
+            FaultReason::NonFiniteCurrent { wheel } => write!(
+                f,
+                "wheel {} current is NaN or infinite: the current check cannot judge it",
+                wheel + 1
+            ),
             FaultReason::OverrunStreak { ticks } => write!(f, "{ticks} overruns in a row"),
         }
     }
@@ -230,6 +242,10 @@ impl Safety {
             (Request::Disarm, Mode::Armed | Mode::Balancing) => Mode::Stopped,
             (Request::Reset, Mode::Fault) => {
                 self.fault = None;
+                // Every filter and streak starts afresh.
+                self.overruns_in_a_row = 0;
+                self.mismatches_in_a_row = 0;
+                self.currents_filtered_a = None;
                 Mode::Idle
             }
             (_, m) => return Err(Refusal::WrongMode(m)),
@@ -251,24 +267,10 @@ impl Safety {
         } else {
             0
         };
-        // Both currents low-passed (τ = 50 ms) before they are compared: the
-        // drivers follow the command a few milliseconds late (transport,
-        // current loop), which on a noisy torque makes large one-tick
-        // differences; a motor that does not follow differs on average.
-        let mismatch = f.currents_a.and_then(|(commanded, measured)| {
-            let a = (self.dt_s / CURRENT_FILTER_S).min(1.0);
-            match &mut self.currents_filtered_a {
-                Some((c, m)) => {
-                    *c += (commanded - *c) * a;
-                    *m += (measured - *m) * a;
-                }
-                None => self.currents_filtered_a = Some((commanded, measured)),
-            }
-            let (c, m) = self.currents_filtered_a?;
-            (0..3)
-                .find(|&i| (c[i] - m[i]).abs() > self.limits.current_mismatch_a)
-                .map(|i| (i, c[i], m[i]))
-        });
+        let (mismatch, non_finite_wheel) = match f.currents_a {
+            Some((commanded, measured)) => self.filter_currents(&commanded, &measured),
+            None => (None, None),
+        };
         self.mismatches_in_a_row = if mismatch.is_some() {
             self.mismatches_in_a_row + 1
         } else {
@@ -278,6 +280,8 @@ impl Safety {
             let finite = f.tilt_rad.is_finite() && command_nm.iter().all(|v| v.is_finite());
             if !finite {
                 self.trip(FaultReason::NonFinite);
+            } else if let Some(wheel) = non_finite_wheel {
+                self.trip(FaultReason::NonFiniteCurrent { wheel });
             } else if let Some(sensor) = f.silent_sensor {
                 self.trip(FaultReason::SensorSilent { sensor });
             } else if let Some(sensor) = f.stale_sensor {
@@ -315,6 +319,44 @@ impl Safety {
         }
         self.balancing_s += self.dt_s;
         command_nm * self.ramp()
+    }
+
+    /// Low-passes both currents (τ = 50 ms) and compares them: the wheel
+    /// that differs beyond the limit, with the filtered currents, and the
+    /// wheel whose current is not finite. The drivers follow the command a
+    /// few milliseconds late (transport, current loop), which on a noisy
+    /// torque makes large one-tick differences; a motor that does not
+    /// follow differs on average. A non-finite current never enters the
+    /// filter (a NaN there would switch the check off for good), and a
+    /// filter that overflows starts afresh.
+    fn filter_currents(
+        &mut self,
+        commanded: &Vector3<f64>,
+        measured: &Vector3<f64>,
+    ) -> (Option<(usize, f64, f64)>, Option<usize>) {
+        let non_finite = |c: &Vector3<f64>, m: &Vector3<f64>| {
+            (0..3).find(|&i| !(c[i].is_finite() && m[i].is_finite()))
+        };
+        if let Some(wheel) = non_finite(commanded, measured) {
+            return (None, Some(wheel));
+        }
+        let a = (self.dt_s / CURRENT_FILTER_S).min(1.0);
+        let (c, m) = match &mut self.currents_filtered_a {
+            Some((c, m)) => {
+                *c += (commanded - *c) * a;
+                *m += (measured - *m) * a;
+                (*c, *m)
+            }
+            None => *self.currents_filtered_a.insert((*commanded, *measured)),
+        };
+        if let Some(wheel) = non_finite(&c, &m) {
+            self.currents_filtered_a = None;
+            return (None, Some(wheel));
+        }
+        let mismatch = (0..3)
+            .find(|&i| (c[i] - m[i]).abs() > self.limits.current_mismatch_a)
+            .map(|i| (i, c[i], m[i]));
+        (mismatch, None)
     }
 
     /// The factor the torques are multiplied by now: 0 unless balancing,
@@ -501,6 +543,74 @@ mod tests {
             Vector3::zeros()
         );
         assert_eq!(s.request(Request::Arm), Ok(Mode::Armed));
+    }
+
+    #[test]
+    fn a_nan_or_infinite_current_is_a_fault_of_its_own_and_reset_clears_the_filter() {
+        let ok = Vector3::new(0.5, -0.5, 0.2);
+        let with = |c: Vector3<f64>, m: Vector3<f64>| TickFindings {
+            currents_a: Some((c, m)),
+            ..Default::default()
+        };
+        let tau = Vector3::new(1.0, 1.0, 1.0);
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (commanded, wheel) in [(true, 0), (false, 2)] {
+                let mut c = ok;
+                let mut m = ok;
+                if commanded {
+                    c[wheel] = bad;
+                } else {
+                    m[wheel] = bad;
+                }
+                let mut s = balancing();
+                s.tick(&with(ok, ok), &tau);
+                assert_eq!(s.tick(&with(c, m), &tau), Vector3::zeros(), "{bad}");
+                assert_eq!(
+                    s.fault(),
+                    Some(FaultReason::NonFiniteCurrent { wheel }),
+                    "{bad}"
+                );
+                // After a reset the check works: a dead motor is found.
+                s.request(Request::Reset).unwrap();
+                s.request(Request::Arm).unwrap();
+                let dead = with(Vector3::new(2.0, 0.0, 0.0), Vector3::zeros());
+                let mut ticks = 0;
+                while s.mode() != Mode::Fault && ticks < 100 {
+                    s.tick(&dead, &tau);
+                    ticks += 1;
+                }
+                assert!(
+                    matches!(
+                        s.fault(),
+                        Some(FaultReason::CurrentMismatch { wheel: 0, .. })
+                    ),
+                    "{bad}: {:?} after {ticks} ticks",
+                    s.fault()
+                );
+            }
+        }
+        // A NaN while idle does not poison the filter for later.
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        s.tick(&with(Vector3::repeat(f64::NAN), ok), &tau);
+        assert_eq!(s.mode(), Mode::Idle);
+        s.request(Request::Arm).unwrap();
+        let dead = with(Vector3::new(0.0, 2.0, 0.0), Vector3::zeros());
+        for _ in 0..100 {
+            s.tick(&dead, &tau);
+        }
+        assert!(matches!(
+            s.fault(),
+            Some(FaultReason::CurrentMismatch { wheel: 1, .. })
+        ));
+        // A current so large that the filter overflows is refused too.
+        let mut s = balancing();
+        s.tick(&with(Vector3::repeat(1e308), Vector3::repeat(-1e308)), &tau);
+        s.tick(&with(Vector3::repeat(-1e308), Vector3::repeat(1e308)), &tau);
+        assert!(
+            matches!(s.fault(), Some(FaultReason::NonFiniteCurrent { .. })),
+            "{:?}",
+            s.fault()
+        );
     }
 
     #[test]

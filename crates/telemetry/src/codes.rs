@@ -117,7 +117,7 @@ code_enum! {
 code_enum! {
     /// Why the loop faulted (the kind of the daemon's `FaultReason`); `None`
     /// when it has not.
-    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak, stale_data" {
+    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak, stale_data, non_finite_current" {
         /// No fault.
         None = 0 => "none",
         /// The tilt passed its limit.
@@ -134,6 +134,8 @@ code_enum! {
         OverrunStreak = 6 => "overrun_streak",
         /// A sensor link's frames came, but no fresh data past its timeout.
         StaleData = 7 => "stale_data",
+        /// A NaN or infinite wheel current.
+        NonFiniteCurrent = 8 => "non_finite_current",
     }
 }
 

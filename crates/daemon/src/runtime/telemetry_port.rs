@@ -174,6 +174,7 @@ pub fn fault_code(reason: &FaultReason) -> FaultCode {
         FaultReason::MotorFault { .. } => FaultCode::MotorFault,
         FaultReason::CurrentMismatch { .. } => FaultCode::CurrentMismatch,
         FaultReason::NonFinite => FaultCode::NonFinite,
+        FaultReason::NonFiniteCurrent { .. } => FaultCode::NonFiniteCurrent,
         FaultReason::OverrunStreak { .. } => FaultCode::OverrunStreak,
     }
 }
