@@ -189,7 +189,7 @@ mod tests {
             }
         );
         assert_eq!(e.to_string(), "5 is not a valid mode code");
-        assert!(FaultCode::try_from(8).is_err());
+        assert!(FaultCode::try_from(9).is_err());
         assert!(ControllerCode::try_from(4).is_err());
         let e = "pid".parse::<ControllerCode>().unwrap_err();
         assert!(e.to_string().contains("lqr"), "{e}");
