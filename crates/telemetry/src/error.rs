@@ -43,6 +43,10 @@ pub enum CreateFailure {
     /// iceoryx2 refused the service name.
     #[error("invalid service name: {0}")]
     ServiceName(ServiceNameError),
+    /// The root directory of the shared-memory files is not this user's
+    /// alone (see `bbr_telemetry::access`).
+    #[error("{0}")]
+    Access(crate::access::AccessError),
     /// The node could not be created.
     #[error("node: {0}")]
     Node(NodeCreationFailure),

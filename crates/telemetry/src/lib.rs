@@ -19,8 +19,9 @@
 //! # Where iceoryx2 keeps things
 //!
 //! With the global configuration ([`global_config`]): node and service
-//! files under `/tmp/iceoryx2/`, shared memory under `/dev/shm/`, all named
-//! with the prefix `iox2_`. A process killed without cleaning up leaves them
+//! files under `/tmp/bbr-iceoryx2-<uid>/` (private to the user: see
+//! [`access`]), shared memory under `/dev/shm/`, all named with the prefix
+//! `bbr<uid>_`. A process killed without cleaning up leaves them
 //! (and its ports stay registered in the services);
 //! [`remove_stale_resources`] removes those of every dead node, and
 //! creating a node does too (iceoryx2's default configuration).
@@ -46,6 +47,7 @@
 //! - Samples and answers are copied out, so holding one holds no
 //!   shared-memory chunk.
 
+pub mod access;
 pub mod codes;
 pub mod command;
 pub mod error;

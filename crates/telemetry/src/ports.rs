@@ -6,6 +6,7 @@
 //! uses it. Every call here is non-blocking except
 //! [`PendingReply::wait_response`].
 
+use std::os::unix::ffi::OsStrExt;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -18,7 +19,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::server::Server;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{
-    BackpressureStrategy, LogLevel, NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ipc,
+    BackpressureStrategy, FileName, LogLevel, NodeBuilder, NodeName, SemanticString, ServiceName,
+    SignalHandlingMode, ipc,
 };
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::service::port_factory::request_response::PortFactory as ReqRespFactory;
@@ -86,12 +88,35 @@ pub fn command_service(instance: &str) -> String {
     format!("bbr/{instance}/command")
 }
 
-/// The iceoryx2 configuration used when none is given: iceoryx2's global
-/// one (its defaults, or an `iceoryx2.toml` it finds). Files live under
-/// `/tmp/iceoryx2/` and shared memory under `/dev/shm/` (prefix `iox2_`).
+/// The iceoryx2 configuration used when none is given: iceoryx2's defaults
+/// with a root and a prefix of this user's ([`crate::access`]): files under
+/// `/tmp/bbr-iceoryx2-<uid>/` (0700, checked before a node is created),
+/// shared memory under `/dev/shm/` named `bbr<uid>_…`. Built here, never
+/// read from an `iceoryx2.toml` that iceoryx2 would find in the working
+/// directory.
 pub fn global_config() -> &'static Config {
+    static CONFIG: std::sync::OnceLock<Config> = std::sync::OnceLock::new();
     init_logging();
-    Config::global_config()
+    CONFIG.get_or_init(|| {
+        let mut c = Config::default();
+        let root = crate::access::private_root();
+        // Both are short ASCII: a refusal would leave iceoryx2's defaults,
+        // which the access check before each node still guards.
+        if let Ok(p) = iceoryx2::prelude::Path::new(root.as_os_str().as_bytes()) {
+            c.global.set_root_path(&p);
+        }
+        if let Ok(prefix) = FileName::new(crate::access::private_prefix().as_bytes()) {
+            c.global.prefix = prefix;
+        }
+        c
+    })
+}
+
+/// The root directory of `config`'s files, as a path.
+fn root_dir(config: &Config) -> std::path::PathBuf {
+    std::path::PathBuf::from(std::ffi::OsStr::from_bytes(
+        config.global.root_path().as_bytes(),
+    ))
 }
 
 fn service_name(name: &str) -> Result<ServiceName, CreateFailure> {
@@ -109,6 +134,7 @@ fn init_logging() {
 
 fn create_node(config: &Config, name: &str) -> Result<Node<ipc::Service>, CreateFailure> {
     init_logging();
+    crate::access::ensure_private(&root_dir(config)).map_err(CreateFailure::Access)?;
     // Node names are short ASCII words: cannot fail.
     let node_name = NodeName::new(name).map_err(|_| {
         CreateFailure::Instance(InvalidInstance {
