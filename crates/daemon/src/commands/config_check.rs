@@ -7,7 +7,7 @@
 use crate::config::Config;
 use anyhow::Result;
 use bbr_plant::BallBot;
-use bbr_tools::design::gains_file::{load_gains, params_hash};
+use bbr_tools::design::gains_file::load_gains;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,8 +47,7 @@ fn check(args: &CheckArgs) -> Result<ExitCode> {
         };
         load_gains(
             &path,
-            &params_hash(&params.model),
-            kinematics,
+            &BallBot::new(params.model, kinematics),
             config.lqr.loop_rate_hz,
         )?;
     }

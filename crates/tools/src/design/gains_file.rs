@@ -107,13 +107,18 @@ impl GainsFile {
 }
 
 /// Reads the discrete LQR gains of a `bbr gains` file and checks them
-/// against this run: the parameters' hash, the kinematics and the loop rate.
+/// against this run: the parameters' hash, the kinematics and the loop
+/// rate; then the gains themselves: finite, and the closed loop on `model`
+/// at the loop rate stable with the requirement's modulus margin
+/// ([`super::gains_check`]), so a file tampered with below its header is
+/// refused with the reason.
 pub fn load_gains(
     path: &std::path::Path,
-    hash: &str,
-    kinematics: bbr_plant::Kinematics,
+    model: &bbr_plant::BallBot,
     loop_rate_hz: f64,
 ) -> anyhow::Result<nalgebra::SMatrix<f64, 3, 10>> {
+    let hash = params_hash(model.params());
+    let kinematics = model.kinematics();
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the gains file {}", path.display()))?;
     let file: GainsFile =
@@ -146,7 +151,10 @@ pub fn load_gains(
     if k.len() != 3 || k.iter().any(|r| r.len() != 10) {
         anyhow::bail!("{}: gains.k_discrete must be 3 rows of 10", path.display());
     }
-    Ok(nalgebra::SMatrix::<f64, 3, 10>::from_fn(|i, j| k[i][j]))
+    let k = nalgebra::SMatrix::<f64, 3, 10>::from_fn(|i, j| k[i][j]);
+    super::gains_check::check_gains(model, loop_rate_hz, &k)
+        .with_context(|| format!("{}: gains.k_discrete refused", path.display()))?;
+    Ok(k)
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 
 pub mod bode_plot;
 pub mod check;
+pub mod gains_check;
 pub mod gains_file;
 pub mod linear_sim;
 pub mod plane;
