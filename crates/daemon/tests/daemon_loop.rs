@@ -255,9 +255,21 @@ fn the_daemon_runs_the_same_control_loop_as_bbr_sim() {
         let expected = out.wheel_nm * r.ramp;
         assert_eq!(r.command_nm, expected, "tick {}", r.tick);
     }
-    // The ramp: 1 s from the first tick.
-    assert!((cap.logged[99].ramp - 0.5).abs() < 1e-9);
-    assert_eq!(cap.logged[199].ramp, 1.0);
+    // Armed at tick 0, balancing once the estimate has been upright for
+    // 0.1 s (the 20th tick), then the ramp: 1 s from that tick.
+    let first = cap
+        .logged
+        .iter()
+        .position(|r| r.mode == Mode::Balancing)
+        .unwrap();
+    assert_eq!(first, 19);
+    assert!(
+        cap.logged[..first]
+            .iter()
+            .all(|r| r.command_nm == Vector3::zeros())
+    );
+    assert!((cap.logged[first + 99].ramp - 0.5).abs() < 1e-9);
+    assert_eq!(cap.logged[first + 199].ramp, 1.0);
 }
 
 /// A clock on which every tick's work takes `work_ns` from tick `from` on.
@@ -295,7 +307,11 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
         (Some(Injection::Push([400.0, 0.0])), "tilt_limit"),
     ];
     for (injection, kind) in cases {
-        let (_, mut sup, mut link) = setup(5);
+        let (_, mut sup, link) = setup(5);
+        // The body hangs in a harness that catches it when the torque is
+        // zero (as `bbr virtual-robot`'s): a fault is not a fall, and an
+        // arm after the reset finds it where it was caught.
+        let mut link = link.with_harness();
         let mut script = Script {
             at: vec![
                 (AT + 100, DaemonCommand::Arm),
@@ -359,8 +375,9 @@ fn each_fault_zeroes_the_torque_in_its_tick_with_its_reason() {
         assert_eq!(script.answers[1].1, Verdict::Accepted, "{kind}");
         assert_eq!(recs[(AT + 101) as usize].mode, Mode::Idle, "{kind}");
         // After the reset the loop balances again: the estimator, which a
-        // NaN had poisoned, starts afresh. (The pushed robot has fallen: it
-        // stays armed, waiting to be within the tilt limit.)
+        // NaN had poisoned, starts afresh, and the robot caught near
+        // upright settles. (The pushed robot was caught beyond 20 deg: it
+        // stays armed, with zero torque, its estimate not settled upright.)
         assert_eq!(script.answers[2].1, Verdict::Accepted, "{kind}");
         let end = recs.last().unwrap();
         if kind == "tilt_limit" {

@@ -62,7 +62,14 @@ fn a_new_goto_while_moving_brakes_within_the_limits_and_the_robot_stays_up() {
         };
         let r = sup.tick(t_ns, &frame, &status, &timing);
         link.actuate(&r.command_nm);
-        assert_eq!(r.mode, Mode::Balancing, "tick {tick}: {:?}", r.fault);
+        // Armed turns to balancing once the estimate has been upright for
+        // 0.1 s: the 20th tick.
+        let expected = if tick < 19 {
+            Mode::Armed
+        } else {
+            Mode::Balancing
+        };
+        assert_eq!(r.mode, expected, "tick {tick}: {:?}", r.fault);
         let x = link.robot().state();
         max_tilt_rad = max_tilt_rad.max((x[2].cos() * x[3].cos()).acos());
         let s = &r.reference.state;

@@ -35,12 +35,25 @@ fn config_with(dir: &Path, from: &str, to: &str) -> PathBuf {
 }
 
 /// The shipped config with `[safety] max_tilt_deg` set to `tilt_deg`.
+/// The arm tilt (3 deg) must lie below it: it is set to half the limit
+/// when the limit is not above 3 deg.
 fn config_with_tilt_limit(dir: &Path, tilt_deg: f64) -> PathBuf {
-    config_with(
+    let path = config_with(
         dir,
-        "max_tilt_deg = 20.0       # fault beyond this estimated tilt",
+        "max_tilt_deg = 20.0       # fault beyond this estimated tilt (at most 30)",
         &format!("max_tilt_deg = {tilt_deg:?}"),
-    )
+    );
+    if tilt_deg <= 3.0 {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let changed = text.replacen(
+            "\narm_tilt_deg = 3.0\n",
+            &format!("\narm_tilt_deg = {:?}\n", tilt_deg / 2.0),
+            1,
+        );
+        assert_ne!(text, changed, "the shipped config has arm_tilt_deg = 3.0");
+        std::fs::write(&path, changed).unwrap();
+    }
+    path
 }
 
 /// The shipped config with `[motors] max_torque_nm` set.

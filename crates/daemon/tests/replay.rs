@@ -73,8 +73,12 @@ fn bbr(args: &[&str]) -> std::process::Output {
 fn a_logged_run_replays_identically_through_its_controller_switches() {
     let (header, recs) = run_with_switches();
     // The run is a real one: it balanced, ramped in, and used both laws.
-    assert!(recs.iter().all(|r| r.mode == Mode::Balancing));
-    assert!(recs[10].ramp < 1.0 && recs[999].ramp == 1.0);
+    // Armed at tick 0, balancing once the estimate has settled upright
+    // (0.1 s: from the 20th tick at the earliest).
+    let armed = recs.iter().take_while(|r| r.mode == Mode::Armed).count();
+    assert!((19..40).contains(&armed), "armed for {armed} ticks");
+    assert!(recs[armed..].iter().all(|r| r.mode == Mode::Balancing));
+    assert!(recs[armed + 10].ramp < 1.0 && recs[999].ramp == 1.0);
     assert_eq!(recs[700].controller, ControllerKind::Siso);
     assert!(recs.iter().any(|r| r.output.wheel_nm.norm() > 0.01));
     let path = write_log("identical.mcap", &header, &recs);

@@ -37,7 +37,7 @@ mod alloc_common;
 #[global_allocator]
 static ALLOCATOR: alloc_common::Counting = alloc_common::Counting;
 
-/// The virtual robot, with a NaN from the gyro at ticks 240 and 241 (1.2 s).
+/// The virtual robot, with a NaN from the gyro at ticks 100 and 101 (0.5 s).
 struct Glitchy {
     link: VirtualLink,
     tick: u64,
@@ -46,7 +46,7 @@ struct Glitchy {
 impl RobotLink for Glitchy {
     fn sense(&mut self) -> SensorFrame {
         self.link.inject(match self.tick {
-            240..242 => Some(Injection::NanGyro),
+            100..102 => Some(Injection::NanGyro),
             _ => None,
         });
         self.tick += 1;
@@ -92,12 +92,16 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
         200.0,
     )
     .unwrap();
+    // In a harness (as `bbr virtual-robot`'s): the fault's zero torque
+    // does not drop the body, so the arm after the reset finds it upright
+    // and balancing starts again once the estimate has settled.
     let mut link = Glitchy {
         link: VirtualLink::new(
             robot,
             profile.motor.wheel_torque_constant_nm_a,
             profile.motor.delay_samples,
-        ),
+        )
+        .with_harness(),
         tick: 0,
     };
     let (port, mut telemetry) = TelemetryPort::start(&instance).unwrap();
@@ -116,8 +120,11 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
     let (log, mut queue) =
         LogThread::start(&log_path, header, 4096, Duration::from_millis(200)).unwrap();
 
-    // Another process's commands, in time with the run below: arm; go to a
-    // point; a refused switch; after the NaN's fault, reset and arm again.
+    // Another process's commands, in time with the run below: arm; after
+    // the NaN's fault (the body caught upright by the harness), reset and
+    // arm again; go to a point; a refused switch. (Balancing starts only on
+    // an estimate settled upright: a fault in the middle of a move leaves
+    // the body caught leaning, and an arm then rightly waits.)
     let client_instance = instance.clone();
     let client = std::thread::spawn(move || {
         let client = CommandClient::create(&client_instance).unwrap();
@@ -125,10 +132,10 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
         let mut elapsed = Duration::ZERO;
         for (at_ms, c) in [
             (300, Command::Arm),
-            (700, Command::Goto { x_m: 0.1, y_m: 0.0 }),
-            (900, Command::Controller(ControllerCode::Siso)),
-            (1250, Command::Reset),
-            (1260, Command::Arm),
+            (600, Command::Reset),
+            (610, Command::Arm),
+            (1200, Command::Goto { x_m: 0.1, y_m: 0.0 }),
+            (1400, Command::Controller(ControllerCode::Siso)),
         ] {
             std::thread::sleep(Duration::from_millis(at_ms) - elapsed);
             elapsed = Duration::from_millis(at_ms);
@@ -195,7 +202,7 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
         controller.name()
     );
     // The run did what it should have, so the count covered it all.
-    assert_eq!(verdicts, vec![true, true, false, true, true], "commands");
+    assert_eq!(verdicts, vec![true, true, true, true, false], "commands");
     assert!(faulted, "the NaN faulted the loop");
     let fault_at = modes.iter().position(|m| *m == Mode::Fault).unwrap();
     assert!(

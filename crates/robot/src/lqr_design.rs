@@ -71,16 +71,27 @@ fn thesis_max_torque_nm() -> f64 {
 
 /// A config value that the design cannot use.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
-#[error("lqr.{field} = {value}: must be positive and finite")]
+#[error("lqr.{field} = {value}: {rule}")]
 pub struct LqrConfigError {
     /// The field.
     pub field: &'static str,
     /// The value.
     pub value: f64,
+    /// The rule it breaks.
+    pub rule: &'static str,
 }
 
+/// The slowest loop rate taken \[Hz\]: below it the loop's delay costs
+/// the tilt loop its phase margin (each ms at 11.5 Hz is 4°).
+pub const MIN_LOOP_RATE_HZ: f64 = 50.0;
+/// The fastest loop rate taken \[Hz\]: the IMU gives 200 samples a second
+/// (oversampled at most 5×), and beyond 1 kHz a tick has no time to run
+/// (issue 19: `loop_rate_hz = 1e6` was taken and the sim ran for minutes).
+pub const MAX_LOOP_RATE_HZ: f64 = 1000.0;
+
 impl LqrConfig {
-    /// Checks that every number is positive and finite.
+    /// Checks that every number is positive and finite, and the loop rate
+    /// within [`MIN_LOOP_RATE_HZ`, `MAX_LOOP_RATE_HZ`].
     pub fn validate(&self) -> Result<(), LqrConfigError> {
         for (field, value) in [
             ("rho", self.rho),
@@ -92,8 +103,19 @@ impl LqrConfig {
             ("loop_rate_hz", self.loop_rate_hz),
         ] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(LqrConfigError { field, value });
+                return Err(LqrConfigError {
+                    field,
+                    value,
+                    rule: "must be positive and finite",
+                });
             }
+        }
+        if !(MIN_LOOP_RATE_HZ..=MAX_LOOP_RATE_HZ).contains(&self.loop_rate_hz) {
+            return Err(LqrConfigError {
+                field: "loop_rate_hz",
+                value: self.loop_rate_hz,
+                rule: "must be in [50, 1000] Hz",
+            });
         }
         Ok(())
     }

@@ -15,7 +15,9 @@ use serde::Serialize;
 pub enum Mode {
     /// Powered, motors off, waiting to be armed.
     Idle,
-    /// Armed: balancing starts at the next tick the robot is within its tilt limit.
+    /// Armed: balancing starts at the first tick the estimate has settled
+    /// upright (within `arm_tilt_rad` and `arm_tilt_rate_rad_s` for
+    /// `arm_settle_s`, counted from before the arm as well).
     Armed,
     /// Balancing: the controller's torques reach the motors (ramped in).
     Balancing,
@@ -159,6 +161,24 @@ pub struct SafetyLimits {
     /// 5, 25 ms: the current loop's lag and the transport delay make
     /// single-tick mismatches on a noisy torque).
     pub current_mismatch_ticks: u32,
+    /// Armed turns to balancing only with the estimated tilt within this
+    /// \[rad\] (default 3°, as OpenBallBot's daemon) ...
+    pub arm_tilt_rad: f64,
+    /// ... and its rate within this \[rad/s\] (default 10°/s) ...
+    pub arm_tilt_rate_rad_s: f64,
+    /// ... for this long in a row \[s\] (default 0.1 s): an estimate that
+    /// has settled, not one passing upright on its way (issue 19: re-armed
+    /// 1 s after a fall, balancing began on an estimate 16° off).
+    pub arm_settle_s: f64,
+    /// Goto targets and waypoints lie within this distance of the start
+    /// (the origin of the odometry) \[m\] (default 10).
+    pub workspace_radius_m: f64,
+    /// A trajectory's length, from the reference through its waypoints,
+    /// is at most this \[m\] (default 50).
+    pub max_trajectory_m: f64,
+    /// At most this many commands are taken in any second (default 10);
+    /// disarm is never refused for it.
+    pub max_commands_per_s: u32,
 }
 
 impl Default for SafetyLimits {
@@ -169,6 +189,12 @@ impl Default for SafetyLimits {
             overrun_streak: 5,
             current_mismatch_a: 1.0,
             current_mismatch_ticks: 5,
+            arm_tilt_rad: 3f64.to_radians(),
+            arm_tilt_rate_rad_s: 10f64.to_radians(),
+            arm_settle_s: 0.1,
+            workspace_radius_m: 10.0,
+            max_trajectory_m: 50.0,
+            max_commands_per_s: 10,
         }
     }
 }
@@ -178,6 +204,8 @@ impl Default for SafetyLimits {
 pub struct TickFindings {
     /// The estimated tilt from the vertical \[rad\].
     pub tilt_rad: f64,
+    /// The estimated tilt's rate, |(ψ̇_x, ψ̇_y)| \[rad/s\].
+    pub tilt_rate_rad_s: f64,
     /// A silent sensor link, if any.
     pub silent_sensor: Option<&'static str>,
     /// A sensor link without fresh data, if any.
@@ -201,6 +229,8 @@ pub struct Safety {
     overruns_in_a_row: u32,
     mismatches_in_a_row: u32,
     currents_filtered_a: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// Ticks in a row the estimate has been settled upright (any mode).
+    settled_ticks: u32,
 }
 
 impl Safety {
@@ -215,7 +245,16 @@ impl Safety {
             overruns_in_a_row: 0,
             mismatches_in_a_row: 0,
             currents_filtered_a: None,
+            settled_ticks: 0,
         }
+    }
+
+    /// Whether the estimate has been settled upright long enough to start
+    /// balancing: within `arm_tilt_rad` and `arm_tilt_rate_rad_s` for
+    /// `arm_settle_s` (at least one tick).
+    pub fn settled(&self) -> bool {
+        let needed = (self.limits.arm_settle_s / self.dt_s).round().max(1.0);
+        f64::from(self.settled_ticks) >= needed
     }
 
     /// The mode.
@@ -276,6 +315,14 @@ impl Safety {
         } else {
             0
         };
+        // A NaN compares false: it is never settled.
+        let upright = f.tilt_rad.abs() <= self.limits.arm_tilt_rad
+            && f.tilt_rate_rad_s.abs() <= self.limits.arm_tilt_rate_rad_s;
+        self.settled_ticks = if upright {
+            self.settled_ticks.saturating_add(1)
+        } else {
+            0
+        };
         if matches!(self.mode, Mode::Armed | Mode::Balancing) {
             let finite = f.tilt_rad.is_finite() && command_nm.iter().all(|v| v.is_finite());
             if !finite {
@@ -310,7 +357,7 @@ impl Safety {
                 }
             }
         }
-        if self.mode == Mode::Armed && f.tilt_rad.abs() <= self.limits.tilt_limit_rad {
+        if self.mode == Mode::Armed && self.settled() {
             self.mode = Mode::Balancing;
             self.balancing_s = 0.0;
         }
@@ -383,8 +430,21 @@ mod tests {
 
     const DT: f64 = 0.005;
 
-    fn balancing() -> Safety {
+    /// The ticks an upright estimate takes to settle: 0.1 s at 200 Hz.
+    const SETTLE_TICKS: usize = 20;
+
+    /// A state machine in idle whose estimate has settled upright.
+    fn fresh() -> Safety {
         let mut s = Safety::new(SafetyLimits::default(), DT);
+        for _ in 0..SETTLE_TICKS {
+            s.tick(&TickFindings::default(), &Vector3::zeros());
+        }
+        assert!(s.settled());
+        s
+    }
+
+    fn balancing() -> Safety {
+        let mut s = fresh();
         s.request(Request::Arm).unwrap();
         s.tick(&TickFindings::default(), &Vector3::zeros());
         assert_eq!(s.mode(), Mode::Balancing);
@@ -393,7 +453,7 @@ mod tests {
 
     #[test]
     fn zero_torque_until_armed_and_a_one_second_ramp() {
-        let mut s = Safety::new(SafetyLimits::default(), DT);
+        let mut s = fresh();
         let tau = Vector3::new(1.0, -2.0, 0.5);
         assert_eq!(s.tick(&TickFindings::default(), &tau), Vector3::zeros());
         s.request(Request::Arm).unwrap();
@@ -590,7 +650,7 @@ mod tests {
             }
         }
         // A NaN while idle does not poison the filter for later.
-        let mut s = Safety::new(SafetyLimits::default(), DT);
+        let mut s = fresh();
         s.tick(&with(Vector3::repeat(f64::NAN), ok), &tau);
         assert_eq!(s.mode(), Mode::Idle);
         s.request(Request::Arm).unwrap();
@@ -614,23 +674,51 @@ mod tests {
     }
 
     #[test]
-    fn armed_waits_for_an_upright_robot() {
-        let mut s = Safety::new(SafetyLimits::default(), DT);
-        s.request(Request::Arm).unwrap();
-        let tilted = TickFindings {
-            tilt_rad: 0.5,
+    fn armed_waits_for_an_estimate_settled_upright() {
+        let tau = Vector3::new(1.0, 0.0, 0.0);
+        let at = |tilt_deg: f64, rate_deg_s: f64| TickFindings {
+            tilt_rad: tilt_deg.to_radians(),
+            tilt_rate_rad_s: rate_deg_s.to_radians(),
             ..Default::default()
         };
-        assert_eq!(
-            s.tick(&tilted, &Vector3::new(1.0, 0.0, 0.0)),
-            Vector3::zeros()
-        );
-        assert_eq!(
-            s.mode(),
-            Mode::Armed,
-            "a tilted robot is not a fault before balancing"
-        );
-        s.tick(&TickFindings::default(), &Vector3::zeros());
+        // Issue 19: re-armed after a fall on an estimate 16 deg off. Within
+        // the 20 deg fault limit, but not settled: it waits, torque zero.
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        s.request(Request::Arm).unwrap();
+        for _ in 0..400 {
+            assert_eq!(s.tick(&at(16.0, 0.0), &tau), Vector3::zeros());
+        }
+        assert_eq!(s.mode(), Mode::Armed, "16 deg is no fault before balancing");
+        // Upright but swinging through: not settled.
+        for _ in 0..400 {
+            s.tick(&at(1.0, 30.0), &tau);
+        }
+        assert_eq!(s.mode(), Mode::Armed);
+        // Each of 3.1 deg or 10.5 deg/s breaks the settling; 2.9 deg at
+        // 9.5 deg/s for 0.1 s (20 ticks) starts balancing on the 20th.
+        for (tilt, rate) in [(3.1, 0.0), (0.0, 10.5)] {
+            for _ in 0..SETTLE_TICKS - 1 {
+                s.tick(&at(2.9, 9.5), &tau);
+            }
+            s.tick(&at(tilt, rate), &tau);
+            assert_eq!(s.mode(), Mode::Armed, "{tilt} deg, {rate} deg/s");
+        }
+        for i in 1..=SETTLE_TICKS {
+            let out = s.tick(&at(2.9, 9.5), &tau);
+            let balancing = i == SETTLE_TICKS;
+            assert_eq!(s.mode() == Mode::Balancing, balancing, "tick {i}");
+            assert_eq!(out == Vector3::zeros(), !balancing, "tick {i}");
+        }
+        // A NaN estimate never counts as settled.
+        let mut s = Safety::new(SafetyLimits::default(), DT);
+        for _ in 0..100 {
+            s.tick(&at(f64::NAN, 0.0), &Vector3::zeros());
+        }
+        assert!(!s.settled());
+        // Settled before the arm counts: a robot held upright starts at once.
+        let mut s = fresh();
+        s.request(Request::Arm).unwrap();
+        s.tick(&at(0.5, 1.0), &tau);
         assert_eq!(s.mode(), Mode::Balancing);
     }
 

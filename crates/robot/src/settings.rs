@@ -105,20 +105,92 @@ impl ControllerSection {
     }
 }
 
-/// `[safety]`: the limits of the safety state machine.
+/// The ceilings of the `[safety]` values that weaken a check: a value
+/// beyond one is refused with the bound named (issue 19:
+/// `max_tilt_deg = 89`, `overrun_streak = 4000000000` and
+/// `current_mismatch_a = 1e308` were taken and switched the checks off).
+pub mod safety_ceiling {
+    /// `max_tilt_deg` \[deg\]: beyond 30° the wheels slip on the ball
+    /// (Sec. 7.2 recommends brackets for it) and no catch is left.
+    pub const MAX_TILT_DEG: f64 = 30.0;
+    /// `overrun_streak`: 40 ticks, 200 ms at 200 Hz, without a fresh command.
+    pub const OVERRUN_STREAK: u32 = 40;
+    /// `current_mismatch_ticks`: 40 ticks, 200 ms of a motor that does not follow.
+    pub const CURRENT_MISMATCH_TICKS: u32 = 40;
+    /// `current_mismatch_a` \[A\]: the motors' 4.06 A current limit (Eq. 4.6),
+    /// rounded down: a larger mismatch cannot occur, so the check would be off.
+    pub const CURRENT_MISMATCH_A: f64 = 4.0;
+    /// `arm_tilt_deg` \[deg\]: a catch from further is the ramp's job no more.
+    pub const ARM_TILT_DEG: f64 = 10.0;
+    /// `arm_tilt_rate_deg_s` \[deg/s\].
+    pub const ARM_TILT_RATE_DEG_S: f64 = 60.0;
+    /// `arm_settle_s`: at least this long \[s\] (10 ticks at 200 Hz) ...
+    pub const ARM_SETTLE_MIN_S: f64 = 0.05;
+    /// ... and at most this long \[s\].
+    pub const ARM_SETTLE_MAX_S: f64 = 10.0;
+    /// `workspace_radius_m` \[m\].
+    pub const WORKSPACE_RADIUS_M: f64 = 100.0;
+    /// `max_trajectory_m` \[m\].
+    pub const MAX_TRAJECTORY_M: f64 = 1000.0;
+    /// `max_commands_per_s`.
+    pub const MAX_COMMANDS_PER_S: u32 = 100;
+}
+
+/// A float in `[lo, hi]` (or `(lo, hi]` when `open_low`), named in the error.
+fn float_in(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    open_low: bool,
+    unit: &str,
+) -> Result<(), ConfigError> {
+    let low_ok = if open_low { v > lo } else { v >= lo };
+    if v.is_finite() && low_ok && v <= hi {
+        return Ok(());
+    }
+    let open = if open_low { "(" } else { "[" };
+    Err(invalid(
+        field,
+        v,
+        &format!("must be in {open}{lo}, {hi}]{unit}"),
+    ))
+}
+
+/// An integer in `[lo, hi]`, named in the error.
+fn int_in(field: &str, v: u32, lo: u32, hi: u32) -> Result<(), ConfigError> {
+    if (lo..=hi).contains(&v) {
+        return Ok(());
+    }
+    Err(invalid(field, v, &format!("must be {lo} to {hi}")))
+}
+
+/// `[safety]`: the limits of the safety state machine and of the commands.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SafetySection {
-    /// Tilt beyond which the loop faults \[deg\].
+    /// Tilt beyond which the loop faults \[deg\] (at most 30).
     pub max_tilt_deg: f64,
     /// How long the torques ramp in when balancing starts \[s\].
     pub ramp_s: f64,
-    /// Overruns in a row that make a fault.
+    /// Overruns in a row that make a fault (at most 40).
     pub overrun_streak: u32,
-    /// Largest allowed |measured − commanded| wheel current \[A\].
+    /// Largest allowed |measured − commanded| wheel current \[A\] (at most 4).
     pub current_mismatch_a: f64,
-    /// Ticks in a row a current mismatch must last to be a fault.
+    /// Ticks in a row a current mismatch must last to be a fault (at most 40).
     pub current_mismatch_ticks: u32,
+    /// Balancing starts only with the estimated tilt within this \[deg\] ...
+    pub arm_tilt_deg: f64,
+    /// ... its rate within this \[deg/s\] ...
+    pub arm_tilt_rate_deg_s: f64,
+    /// ... for this long \[s\].
+    pub arm_settle_s: f64,
+    /// Goto targets and waypoints within this distance of the start \[m\].
+    pub workspace_radius_m: f64,
+    /// The longest trajectory taken \[m\].
+    pub max_trajectory_m: f64,
+    /// Commands taken per second at most (disarm always is).
+    pub max_commands_per_s: u32,
 }
 
 impl Default for SafetySection {
@@ -130,40 +202,102 @@ impl Default for SafetySection {
             overrun_streak: d.overrun_streak,
             current_mismatch_a: d.current_mismatch_a,
             current_mismatch_ticks: d.current_mismatch_ticks,
+            arm_tilt_deg: d.arm_tilt_rad.to_degrees(),
+            arm_tilt_rate_deg_s: d.arm_tilt_rate_rad_s.to_degrees(),
+            arm_settle_s: d.arm_settle_s,
+            workspace_radius_m: d.workspace_radius_m,
+            max_trajectory_m: d.max_trajectory_m,
+            max_commands_per_s: d.max_commands_per_s,
         }
     }
 }
 
 impl SafetySection {
-    /// Checks the limits.
+    /// Checks the limits against their floors and ceilings.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(self.max_tilt_deg.is_finite() && self.max_tilt_deg > 0.0 && self.max_tilt_deg < 90.0) {
+        use safety_ceiling as c;
+        float_in(
+            "safety.max_tilt_deg",
+            self.max_tilt_deg,
+            0.0,
+            c::MAX_TILT_DEG,
+            true,
+            " deg",
+        )?;
+        float_in("safety.ramp_s", self.ramp_s, 0.0, 10.0, false, " s")?;
+        int_in(
+            "safety.overrun_streak",
+            self.overrun_streak,
+            1,
+            c::OVERRUN_STREAK,
+        )?;
+        int_in(
+            "safety.current_mismatch_ticks",
+            self.current_mismatch_ticks,
+            1,
+            c::CURRENT_MISMATCH_TICKS,
+        )?;
+        float_in(
+            "safety.current_mismatch_a",
+            self.current_mismatch_a,
+            0.0,
+            c::CURRENT_MISMATCH_A,
+            true,
+            " A",
+        )?;
+        float_in(
+            "safety.arm_tilt_deg",
+            self.arm_tilt_deg,
+            0.0,
+            c::ARM_TILT_DEG,
+            true,
+            " deg",
+        )?;
+        if self.arm_tilt_deg >= self.max_tilt_deg {
             return Err(invalid(
-                "safety.max_tilt_deg",
-                self.max_tilt_deg,
-                "must be in (0, 90)",
+                "safety.arm_tilt_deg",
+                self.arm_tilt_deg,
+                &format!("must be below max_tilt_deg ({})", self.max_tilt_deg),
             ));
         }
-        if !(self.ramp_s.is_finite() && (0.0..=10.0).contains(&self.ramp_s)) {
-            return Err(invalid("safety.ramp_s", self.ramp_s, "must be in [0, 10]"));
-        }
-        if self.overrun_streak == 0 {
-            return Err(invalid("safety.overrun_streak", 0, "must be at least 1"));
-        }
-        if self.current_mismatch_ticks == 0 {
-            return Err(invalid(
-                "safety.current_mismatch_ticks",
-                0,
-                "must be at least 1",
-            ));
-        }
-        if !(self.current_mismatch_a.is_finite() && self.current_mismatch_a > 0.0) {
-            return Err(invalid(
-                "safety.current_mismatch_a",
-                self.current_mismatch_a,
-                "must be positive",
-            ));
-        }
+        float_in(
+            "safety.arm_tilt_rate_deg_s",
+            self.arm_tilt_rate_deg_s,
+            0.0,
+            c::ARM_TILT_RATE_DEG_S,
+            true,
+            " deg/s",
+        )?;
+        float_in(
+            "safety.arm_settle_s",
+            self.arm_settle_s,
+            c::ARM_SETTLE_MIN_S,
+            c::ARM_SETTLE_MAX_S,
+            false,
+            " s",
+        )?;
+        float_in(
+            "safety.workspace_radius_m",
+            self.workspace_radius_m,
+            0.0,
+            c::WORKSPACE_RADIUS_M,
+            true,
+            " m",
+        )?;
+        float_in(
+            "safety.max_trajectory_m",
+            self.max_trajectory_m,
+            0.0,
+            c::MAX_TRAJECTORY_M,
+            true,
+            " m",
+        )?;
+        int_in(
+            "safety.max_commands_per_s",
+            self.max_commands_per_s,
+            1,
+            c::MAX_COMMANDS_PER_S,
+        )?;
         Ok(())
     }
 
@@ -175,8 +309,28 @@ impl SafetySection {
             overrun_streak: self.overrun_streak,
             current_mismatch_a: self.current_mismatch_a,
             current_mismatch_ticks: self.current_mismatch_ticks,
+            arm_tilt_rad: self.arm_tilt_deg.to_radians(),
+            arm_tilt_rate_rad_s: self.arm_tilt_rate_deg_s.to_radians(),
+            arm_settle_s: self.arm_settle_s,
+            workspace_radius_m: self.workspace_radius_m,
+            max_trajectory_m: self.max_trajectory_m,
+            max_commands_per_s: self.max_commands_per_s,
         }
     }
+}
+
+/// The ceilings of `[reference]`: a demanded motion beyond them needs a
+/// lean the tilt limit does not leave (issue 19: 1e6 m/s was taken).
+pub mod reference_ceiling {
+    /// Speed \[m/s\]: twice the thesis's 1 m/s (Sec. 4.4.4).
+    pub const VELOCITY_M_S: f64 = 2.0;
+    /// Acceleration \[m/s²\]: the thesis's 4 m/s² (Sec. 4.4.4), a lean of
+    /// about 22° in steady acceleration.
+    pub const ACCELERATION_M_S2: f64 = 4.0;
+    /// Jerk \[m/s³\].
+    pub const JERK_M_S3: f64 = 500.0;
+    /// Snap \[m/s⁴\].
+    pub const SNAP_M_S4: f64 = 1.0e4;
 }
 
 /// The `[reference]` section: the 4th-order reference generator's limits
@@ -208,19 +362,33 @@ impl Default for ReferenceConfig {
 impl ReferenceConfig {
     /// The limits, or the first that is not positive and finite.
     pub fn limits(&self) -> Result<bbr_core::reference::ReferenceLimits, ConfigError> {
-        for (field, v) in [
-            ("velocity_m_s", self.velocity_m_s),
-            ("acceleration_m_s2", self.acceleration_m_s2),
-            ("jerk_m_s3", self.jerk_m_s3),
-            ("snap_m_s4", self.snap_m_s4),
+        for (field, v, ceiling, unit) in [
+            (
+                "velocity_m_s",
+                self.velocity_m_s,
+                reference_ceiling::VELOCITY_M_S,
+                " m/s",
+            ),
+            (
+                "acceleration_m_s2",
+                self.acceleration_m_s2,
+                reference_ceiling::ACCELERATION_M_S2,
+                " m/s^2",
+            ),
+            (
+                "jerk_m_s3",
+                self.jerk_m_s3,
+                reference_ceiling::JERK_M_S3,
+                " m/s^3",
+            ),
+            (
+                "snap_m_s4",
+                self.snap_m_s4,
+                reference_ceiling::SNAP_M_S4,
+                " m/s^4",
+            ),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError::Invalid {
-                    field: format!("reference.{field}"),
-                    value: format!("{v}"),
-                    rule: "must be positive and finite".into(),
-                });
-            }
+            float_in(&format!("reference.{field}"), v, 0.0, ceiling, true, unit)?;
         }
         bbr_core::reference::ReferenceLimits::new(
             self.velocity_m_s,

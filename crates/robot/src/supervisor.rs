@@ -10,6 +10,7 @@ use super::frame::SensorFrame;
 use super::loop_record::{LinkStatus, LoopRecord, TickTiming};
 use super::reference_plan::{MAX_WAYPOINTS, ReferencePlan};
 use super::safety::{Mode, Refusal, Request, Safety, TickFindings};
+use super::settings::safety_ceiling::MAX_COMMANDS_PER_S;
 use bbr_core::control::{Reference, StateVector};
 use bbr_core::mpc::ReferencePreview;
 use nalgebra::Vector3;
@@ -42,8 +43,9 @@ struct Timed {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DaemonCommand {
-    /// Idle or stopped → armed (balancing starts at the next tick within the
-    /// tilt limit).
+    /// Idle or stopped → armed (balancing starts once the estimate has
+    /// settled upright: `[safety] arm_tilt_deg`, `arm_tilt_rate_deg_s`,
+    /// `arm_settle_s`).
     Arm,
     /// Armed or balancing → stopped (zero torque).
     Disarm,
@@ -94,6 +96,41 @@ pub fn tilt_rad(estimate: &StateVector) -> f64 {
         .acos()
 }
 
+/// The times of the commands taken in the last second, for `[safety]
+/// max_commands_per_s` (a ring as long as that setting's ceiling).
+#[derive(Debug, Clone, Copy)]
+struct CommandRate {
+    times_ns: [u64; MAX_COMMANDS_PER_S as usize],
+    next: usize,
+}
+
+impl CommandRate {
+    fn new() -> Self {
+        Self {
+            times_ns: [0; MAX_COMMANDS_PER_S as usize],
+            next: 0,
+        }
+    }
+
+    /// Takes a command at `now_ns` unless `max` were taken in the second
+    /// before it.
+    fn admit(&mut self, now_ns: u64, max: u32) -> bool {
+        let max = max.clamp(1, MAX_COMMANDS_PER_S) as usize;
+        let in_last_second = self
+            .times_ns
+            .iter()
+            .filter(|&&t| t != 0 && now_ns.saturating_sub(t) < 1_000_000_000)
+            .count();
+        if in_last_second >= max {
+            return false;
+        }
+        // 0 marks an empty slot: a command at t = 0 counts from 1 ns.
+        self.times_ns[self.next] = now_ns.max(1);
+        self.next = (self.next + 1) % self.times_ns.len();
+        true
+    }
+}
+
 /// The supervised loop.
 pub struct Supervisor {
     control: ControlLoop,
@@ -106,6 +143,7 @@ pub struct Supervisor {
     reference: ReferencePlan,
     timed: Option<Timed>,
     last_estimate: StateVector,
+    commands: CommandRate,
     tick: u64,
     t_ns: u64,
 }
@@ -143,6 +181,7 @@ impl Supervisor {
             reference,
             timed: None,
             last_estimate: StateVector::zeros(),
+            commands: CommandRate::new(),
             tick: 0,
             t_ns: 0,
         }
@@ -201,6 +240,18 @@ impl Supervisor {
             Ok(_) => Verdict::Accepted,
             Err(e) => Verdict::Refused(Self::refusal(r, e)),
         };
+        // Disarm is never refused for the rate: stopping must always work.
+        if c != DaemonCommand::Disarm
+            && !self
+                .commands
+                .admit(self.t_ns, self.safety.limits().max_commands_per_s)
+        {
+            return Verdict::Refused(
+                "too many commands: more than [safety] max_commands_per_s in the last second",
+            );
+        }
+        let limits = *self.safety.limits();
+        let within = |p: &[f64; 2]| p[0].hypot(p[1]) <= limits.workspace_radius_m;
         match c {
             DaemonCommand::Arm => request(self, Request::Arm),
             DaemonCommand::Disarm => request(self, Request::Disarm),
@@ -233,6 +284,11 @@ impl Supervisor {
             {
                 Verdict::Refused("only while balancing: arm first")
             }
+            DaemonCommand::Goto { x_m, y_m }
+                if x_m.is_finite() && y_m.is_finite() && !within(&[x_m, y_m]) =>
+            {
+                Verdict::Refused("the target is beyond [safety] workspace_radius_m of the start")
+            }
             DaemonCommand::Goto { x_m, y_m } => match self.reference.goto(self.t_ns, [x_m, y_m]) {
                 Ok(()) => Verdict::Accepted,
                 Err(_) => Verdict::Refused("the target is not a finite point"),
@@ -241,7 +297,27 @@ impl Supervisor {
                 if count == 0 || count > MAX_WAYPOINTS {
                     return Verdict::Refused("a trajectory has 1 to 32 waypoints");
                 }
-                match self.reference.trajectory(self.t_ns, &points_m[..count]) {
+                let points = &points_m[..count];
+                if !points.iter().flatten().all(|v| v.is_finite()) {
+                    return Verdict::Refused("a waypoint is not a finite point");
+                }
+                if !points.iter().all(within) {
+                    return Verdict::Refused(
+                        "a waypoint is beyond [safety] workspace_radius_m of the start",
+                    );
+                }
+                let mut from = self.reference.position_m(self.t_ns);
+                let mut length_m = 0.0;
+                for p in points {
+                    length_m += (p[0] - from[0]).hypot(p[1] - from[1]);
+                    from = *p;
+                }
+                if length_m > limits.max_trajectory_m {
+                    return Verdict::Refused(
+                        "the trajectory is longer than [safety] max_trajectory_m",
+                    );
+                }
+                match self.reference.trajectory(self.t_ns, points) {
                     Ok(()) => Verdict::Accepted,
                     Err(_) => Verdict::Refused("a waypoint is not a finite point"),
                 }
@@ -329,6 +405,7 @@ impl Supervisor {
         };
         let findings = TickFindings {
             tilt_rad: tilt,
+            tilt_rate_rad_s: output.estimate[7].hypot(output.estimate[8]),
             silent_sensor: link.silent_sensor,
             stale_sensor: link.stale_sensor,
             motor_fault_bits: link.motor_fault_bits,

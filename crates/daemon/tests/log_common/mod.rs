@@ -127,6 +127,7 @@ impl SimLoop {
         };
         let findings = TickFindings {
             tilt_rad: tilt,
+            tilt_rate_rad_s: e[7].hypot(e[8]),
             silent_sensor: None,
             stale_sensor: None,
             motor_fault_bits: 0,
