@@ -3,24 +3,8 @@
 use bbr_daemon::config::{Config, LoadError};
 use std::path::Path;
 
-const SHIPPED: &str = include_str!("../../../config/robot.toml");
-
-fn with(field: &str, value: &str) -> String {
-    let mut found = false;
-    let text: Vec<String> = SHIPPED
-        .lines()
-        .map(|l| {
-            if l.split('=').next().map(str::trim) == Some(field) {
-                found = true;
-                format!("{field} = {value}")
-            } else {
-                l.to_string()
-            }
-        })
-        .collect();
-    assert!(found, "no field {field} in the shipped config");
-    text.join("\n")
-}
+mod config_common;
+use config_common::{SERIAL, SHIPPED, with};
 
 fn message(text: &str) -> String {
     match Config::from_toml(text, "robot.toml") {
@@ -98,19 +82,19 @@ fn a_missing_field_is_named() {
 fn zero_or_negative_masses_and_lengths_are_refused() {
     assert_eq!(
         message(&with("m_s_kg", "0.0")),
-        "robot.toml: robot.m_s_kg = 0: a mass must be positive and finite"
+        "robot.toml: robot.m_s_kg = 0: a mass must be in (0, 1000] kg"
     );
     assert_eq!(
         message(&with("m_b1_kg", "-6.2")),
-        "robot.toml: robot.m_b1_kg = -6.2: a mass must be positive and finite"
+        "robot.toml: robot.m_b1_kg = -6.2: a mass must be in (0, 1000] kg"
     );
     assert_eq!(
         message(&with("r_w_m", "-0.05")),
-        "robot.toml: robot.r_w_m = -0.05: a length must be positive and finite"
+        "robot.toml: robot.r_w_m = -0.05: a length must be in (0, 10] m"
     );
     assert_eq!(
         message(&with("l_measured_m", "0.0")),
-        "robot.toml: robot.l_measured_m = 0: a length must be positive and finite"
+        "robot.toml: robot.l_measured_m = 0: a length must be in (0, 10] m"
     );
     assert_eq!(
         message(&with("h_m", "0.5")),
@@ -136,17 +120,6 @@ fn a_wrong_kinematics_is_refused() {
     let msg = message(&SHIPPED.replace("kinematics = \"physical\"", "kinematics = \"magic\""));
     assert!(msg.contains("unknown variant `magic`"), "{msg}");
 }
-
-const SERIAL: &str = r#"
-[serial.imu]
-timeout_ms = 50
-port = { path = "/no/such/imu", baud = 460800 }
-
-[serial.motors.board]
-timeout_ms = 50
-counts_per_rev = 56463
-port = { path = "/no/such/motors", baud = 460800 }
-"#;
 
 #[test]
 fn a_serial_section_is_read_and_checked() {
@@ -199,13 +172,13 @@ fn the_daemon_sections_are_checked_field_by_field() {
         (
             "max_tilt_deg",
             "95.0",
-            "safety.max_tilt_deg = 95: must be in (0, 90)",
+            "safety.max_tilt_deg = 95: must be in (0, 30] deg",
         ),
-        ("ramp_s", "-1.0", "safety.ramp_s = -1: must be in [0, 10]"),
+        ("ramp_s", "-1.0", "safety.ramp_s = -1: must be in [0, 10] s"),
         (
             "overrun_streak",
             "0",
-            "safety.overrun_streak = 0: must be at least 1",
+            "safety.overrun_streak = 0: must be 1 to 40",
         ),
         (
             "current_mismatch_ticks",

@@ -127,11 +127,15 @@ impl SerialPortConfig {
     }
 }
 
+/// The longest link timeout taken \[ms\]: a dead sensor drives the wheels
+/// on a frozen estimate for this long (issue 19: 100000000 was taken).
+pub const MAX_LINK_TIMEOUT_MS: u64 = 1000;
+
 fn validate_timing(at: &str, timeout_ms: u64, late_ms: Option<u64>) -> Result<(), ConfigError> {
-    if timeout_ms == 0 {
+    if timeout_ms == 0 || timeout_ms > MAX_LINK_TIMEOUT_MS {
         return Err(ConfigError::invalid(
             format!("{at}.timeout_ms"),
-            "must be positive",
+            format!("must be 1 to {MAX_LINK_TIMEOUT_MS} ms, is {timeout_ms}"),
         ));
     }
     if let Some(late) = late_ms {
@@ -356,10 +360,10 @@ impl OdriveConfig {
             ("reply_timeout_ms", self.reply_timeout_ms),
             ("poll_ms", self.poll_ms),
         ] {
-            if v == 0 {
+            if v == 0 || v > MAX_LINK_TIMEOUT_MS {
                 return Err(ConfigError::invalid(
                     format!("{at}.{name}"),
-                    "must be positive",
+                    format!("must be 1 to {MAX_LINK_TIMEOUT_MS} ms, is {v}"),
                 ));
             }
         }

@@ -64,6 +64,17 @@ pub struct ModelConfig {
     pub kinematics: Kinematics,
 }
 
+/// The heaviest part taken \[kg\].
+pub const MAX_MASS_KG: f64 = 1000.0;
+/// The longest length taken \[m\].
+pub const MAX_LENGTH_M: f64 = 10.0;
+/// The largest gear ratio taken.
+pub const MAX_GEAR_RATIO: f64 = 1000.0;
+/// The strongest gravity taken \[m/s²\].
+pub const MAX_G_M_S2: f64 = 100.0;
+/// The largest motor rotor inertia taken \[kg m²\].
+pub const MAX_ROTOR_INERTIA_KGM2: f64 = 1.0;
+
 fn invalid(field: &str, value: f64, rule: &str) -> ConfigError {
     ConfigError::Invalid {
         field: format!("robot.{field}"),
@@ -100,60 +111,54 @@ impl RobotConfig {
 
     /// Checks every rule; the first broken one is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&str, f64, &str); 14] = [
-            ("m_s_kg", self.m_s_kg, "a mass must be positive and finite"),
-            (
-                "m_b1_kg",
-                self.m_b1_kg,
-                "a mass must be positive and finite",
-            ),
-            (
-                "m_b2_kg",
-                self.m_b2_kg,
-                "a mass must be positive and finite",
-            ),
-            (
-                "m_ow_kg",
-                self.m_ow_kg,
-                "a mass must be positive and finite",
-            ),
-            (
-                "m_gh_kg",
-                self.m_gh_kg,
-                "a mass must be positive and finite",
-            ),
-            ("m_m_kg", self.m_m_kg, "a mass must be positive and finite"),
-            ("r_s_m", self.r_s_m, "a length must be positive and finite"),
-            ("r_w_m", self.r_w_m, "a length must be positive and finite"),
-            ("h_m", self.h_m, "a length must be positive and finite"),
-            ("h1_m", self.h1_m, "a length must be positive and finite"),
-            ("h2_m", self.h2_m, "a length must be positive and finite"),
-            ("w_b_m", self.w_b_m, "a length must be positive and finite"),
+        // Each quantity is positive and below a ceiling no ballbot reaches,
+        // so a typo (1e308 for a gear ratio) is refused naming its field,
+        // not met later as a mass matrix that is not positive definite.
+        const MASS: (&str, f64) = ("a mass", MAX_MASS_KG);
+        const LENGTH: (&str, f64) = ("a length", MAX_LENGTH_M);
+        let bounded: [(&str, f64, (&str, f64), &str); 14] = [
+            ("m_s_kg", self.m_s_kg, MASS, " kg"),
+            ("m_b1_kg", self.m_b1_kg, MASS, " kg"),
+            ("m_b2_kg", self.m_b2_kg, MASS, " kg"),
+            ("m_ow_kg", self.m_ow_kg, MASS, " kg"),
+            ("m_gh_kg", self.m_gh_kg, MASS, " kg"),
+            ("m_m_kg", self.m_m_kg, MASS, " kg"),
+            ("r_s_m", self.r_s_m, LENGTH, " m"),
+            ("r_w_m", self.r_w_m, LENGTH, " m"),
+            ("h_m", self.h_m, LENGTH, " m"),
+            ("h1_m", self.h1_m, LENGTH, " m"),
+            ("h2_m", self.h2_m, LENGTH, " m"),
+            ("w_b_m", self.w_b_m, LENGTH, " m"),
             (
                 "gear_ratio",
                 self.gear_ratio,
-                "the gear ratio must be positive and finite",
+                ("the gear ratio", MAX_GEAR_RATIO),
+                "",
             ),
-            ("g_m_s2", self.g_m_s2, "gravity must be positive and finite"),
+            ("g_m_s2", self.g_m_s2, ("gravity", MAX_G_M_S2), " m/s^2"),
         ];
-        for (field, value, rule) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(invalid(field, value, rule));
+        for (field, value, (what, ceiling), unit) in bounded {
+            if !(value.is_finite() && value > 0.0 && value <= ceiling) {
+                return Err(invalid(
+                    field,
+                    value,
+                    &format!("{what} must be in (0, {ceiling}]{unit}"),
+                ));
             }
         }
-        if !(self.i_m_kgm2.is_finite() && self.i_m_kgm2 >= 0.0) {
+        if !(self.i_m_kgm2.is_finite() && (0.0..=MAX_ROTOR_INERTIA_KGM2).contains(&self.i_m_kgm2)) {
             return Err(invalid(
                 "i_m_kgm2",
                 self.i_m_kgm2,
-                "a moment of inertia must be zero or positive and finite",
+                &format!("a moment of inertia must be in [0, {MAX_ROTOR_INERTIA_KGM2}] kg m^2"),
             ));
         }
         if let Some(l) = self.l_measured_m {
-            if !(l.is_finite() && l > 0.0) {
+            if !(l.is_finite() && l > 0.0 && l <= MAX_LENGTH_M) {
                 return Err(invalid(
                     "l_measured_m",
                     l,
-                    "a length must be positive and finite",
+                    &format!("a length must be in (0, {MAX_LENGTH_M}] m"),
                 ));
             }
         }

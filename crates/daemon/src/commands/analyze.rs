@@ -59,13 +59,13 @@ pub struct SweepArgs {
     #[arg(long)]
     param: String,
     /// First value (with --relative: a factor of the nominal value).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::sweep_value)]
     from: f64,
     /// Last value.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::sweep_value)]
     to: f64,
     /// Number of values.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = 21, value_parser = super::number::sweep_steps)]
     steps: usize,
     /// --from and --to are factors of the nominal value (0.2 to 5 for 20%-500%).
     #[arg(long)]
@@ -74,13 +74,13 @@ pub struct SweepArgs {
     #[arg(long, requires_all = ["from2", "to2"])]
     param2: Option<String>,
     /// First value of the second parameter.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::sweep_value)]
     from2: Option<f64>,
     /// Last value of the second parameter.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::sweep_value)]
     to2: Option<f64>,
     /// Number of values of the second parameter.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = 21, value_parser = super::number::sweep_steps)]
     steps2: usize,
     /// --from2 and --to2 are factors of the nominal value.
     #[arg(long)]

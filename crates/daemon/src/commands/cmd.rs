@@ -39,10 +39,10 @@ enum CmdAction {
     /// Move the ball to (X, Y) [m].
     Goto {
         /// Target x [m].
-        #[arg(allow_negative_numbers = true)]
+        #[arg(allow_negative_numbers = true, value_parser = super::number::finite)]
         x_m: f64,
         /// Target y [m].
-        #[arg(allow_negative_numbers = true)]
+        #[arg(allow_negative_numbers = true, value_parser = super::number::finite)]
         y_m: f64,
     },
     /// Follow waypoints X,Y [m] (1 to 32 of them).
@@ -91,11 +91,7 @@ fn parse_point(s: &str) -> Result<[f64; 2], String> {
     let (x, y) = s
         .split_once(',')
         .ok_or_else(|| format!("{s:?}: a waypoint is X,Y (metres)"))?;
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<f64>()
-            .map_err(|e| format!("{s:?}: {v:?} is not a number: {e}"))
-    };
+    let parse = |v: &str| super::number::finite_value(v).map_err(|e| format!("{s:?}: {e}"));
     Ok([parse(x)?, parse(y)?])
 }
 

@@ -23,7 +23,7 @@ pub struct GainsArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// ρ of the cost x'Qx + u'ρRu (default: the config's [lqr] rho).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::rho)]
     rho: Option<f64>,
     /// Which outputs are weighted (default: the config's [lqr] weighted).
     #[arg(long, value_enum)]

@@ -6,6 +6,7 @@ pub mod config_check;
 pub mod design;
 pub mod gains;
 pub mod model;
+pub mod number;
 pub mod replay;
 pub mod run;
 pub mod sim;

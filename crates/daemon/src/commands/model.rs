@@ -60,10 +60,10 @@ pub enum ModelCommand {
         #[arg(long, allow_hyphen_values = true, default_value = "0,0,0")]
         torque: String,
         /// Duration [s].
-        #[arg(long)]
+        #[arg(long, value_parser = super::number::duration_or_zero_s)]
         duration: f64,
         /// Integration step [s].
-        #[arg(long, default_value_t = 0.001)]
+        #[arg(long, default_value_t = 0.001, value_parser = super::number::step_s)]
         dt: f64,
         /// Simulate the linearized model instead of the nonlinear one.
         #[arg(long)]
@@ -396,23 +396,11 @@ fn eval(args: &ModelArgs, state: &[f64], torque: &[f64], json_out: bool) -> Resu
 
 /// Parses a comma-separated list of exactly `n` numbers.
 pub fn parse_list(flag: &str, text: &str, n: usize) -> Result<Vec<f64>> {
-    let values = text
-        .split(',')
-        .enumerate()
-        .map(|(i, v)| {
-            v.trim()
-                .parse::<f64>()
-                .with_context(|| format!("{flag}: item {} ('{}') is not a number", i + 1, v.trim()))
-        })
-        .collect::<Result<Vec<f64>>>()?;
-    if values.len() != n {
-        bail!(
-            "{flag}: expected {n} comma-separated numbers, got {}",
-            values.len()
-        );
-    }
-    Ok(values)
+    super::number::list(flag, text, n).map_err(anyhow::Error::msg)
 }
+
+/// The most steps (CSV rows) `model simulate` takes.
+const MAX_SIMULATE_STEPS: f64 = 1e7;
 
 /// Parses `NAME=VALUE` initial conditions into a state.
 pub fn parse_init(pairs: &[String]) -> Result<State> {
@@ -421,10 +409,8 @@ pub fn parse_init(pairs: &[String]) -> Result<State> {
         let (name, value) = pair
             .split_once('=')
             .with_context(|| format!("--init: '{pair}' is not NAME=VALUE"))?;
-        let value: f64 = value
-            .trim()
-            .parse()
-            .with_context(|| format!("--init: the value of '{name}' is not a number"))?;
+        let value = super::number::finite_value(value)
+            .map_err(|e| anyhow::anyhow!("--init: the value of '{}': {e}", name.trim()))?;
         let name = name.trim();
         let (base, factor) = match name.strip_suffix("_deg") {
             Some(base) => (base, std::f64::consts::PI / 180.0),
@@ -473,7 +459,13 @@ fn simulate(
         ))
     };
     writeln!(out, "t,{}", STATE_NAMES.join(","))?;
-    let steps = (duration_s / dt_s).round() as usize;
+    let steps = (duration_s / dt_s).round();
+    if steps > MAX_SIMULATE_STEPS {
+        bail!(
+            "--duration / --dt is {steps:.3e} steps: at most {MAX_SIMULATE_STEPS:.0e} (a CSV row each)"
+        );
+    }
+    let steps = steps as usize;
     let mut write_row = |t: f64, x: &State| -> Result<()> {
         let cells: Vec<String> = x.iter().map(|v| format!("{v:.9e}")).collect();
         writeln!(out, "{t:.6},{}", cells.join(","))?;

@@ -42,7 +42,7 @@ use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::{LoopJudge, Summary};
 use bbr_sim::virtual_link::VirtualLink;
 use bbr_sim::virtual_robot::board_counts_per_rev;
-use bbr_tools::design::gains_file::{load_gains, params_hash};
+use bbr_tools::design::gains_file::load_gains;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -52,7 +52,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 /// A frame later than this after the previous one is counted late \[ms\].
-const LINK_LATE_MS: u64 = 8;
+pub(crate) const LINK_LATE_MS: u64 = 8;
 /// How long to wait for the first IMU sample and motor feedback.
 const START_TIMEOUT: Duration = Duration::from_secs(3);
 
@@ -98,10 +98,10 @@ pub struct RunArgs {
     #[arg(long)]
     counts_per_rev: Option<u32>,
     /// A link with no good frame for this long is faulted [ms] (with --imu).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = super::number::link_timeout_ms)]
     link_timeout_ms: u64,
     /// How long to run [s] (default: until SIGINT or SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::duration_s)]
     duration: Option<f64>,
     /// The controller at start (default: the config's [controller] kind).
     #[arg(long, value_enum)]
@@ -111,7 +111,7 @@ pub struct RunArgs {
     estimator: Option<EstimatorKind>,
     /// The tilt beyond which the loop faults [deg] (default: the config's
     /// [safety] max_tilt_deg, 20).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::max_tilt_deg)]
     max_tilt_deg: Option<f64>,
     /// SCHED_FIFO priority of the loop thread, 1 to 99 (default: the
     /// config's [realtime] priority).
@@ -137,7 +137,7 @@ pub struct RunArgs {
     seed: u64,
     /// The virtual robot's initial tilt about x [deg] (default: the
     /// scenario's, else 0).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = super::number::tilt_deg)]
     initial_tilt_deg: f64,
     /// The virtual robot under a `bbr sim` scenario's initial state and
     /// disturbances (its pushes, its torque offset); the reference stays
@@ -460,8 +460,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
             };
             Some(load_gains(
                 &path,
-                &params_hash(&loaded.params.model),
-                loaded.model.kinematics(),
+                &loaded.model,
                 loaded.config.lqr.loop_rate_hz,
             )?)
         }

@@ -14,7 +14,6 @@ use bbr_sim::record::TickRecord;
 use bbr_sim::run::{SimSetup, run_records};
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::Summary;
-use bbr_tools::design::gains_file::params_hash;
 use bbr_tools::plot::write_plots;
 use clap::Args;
 use std::path::PathBuf;
@@ -37,19 +36,19 @@ pub struct SimArgs {
     #[arg(long, value_enum, default_value = "off")]
     noise: NoiseKind,
     /// Simulated duration [s] (default per scenario).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::duration_s)]
     duration: Option<f64>,
     /// The move's set point X,Y [m].
     #[arg(long, allow_hyphen_values = true)]
     to: Option<String>,
     /// The heading the move turns to on its way [deg] (default 0).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::heading_deg)]
     yaw_deg: Option<f64>,
     /// A constant disturbance torque T1,T2,T3 added to the wheels' applied torques [N m].
     #[arg(long, allow_hyphen_values = true)]
     torque_offset: Option<String>,
     /// The roll disturbance's amplitude [deg] (default 5).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::number::tilt_deg)]
     amplitude_deg: Option<f64>,
     /// The noise seed.
     #[arg(long, default_value_t = 1)]
@@ -76,7 +75,7 @@ pub struct SimArgs {
     /// The QP allocator's yaw weight relative to the tilt channels' (default
     /// 3: yaw kept first; 1: plain least squares; 1e-4: tilt first, yaw
     /// given up first).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::weight)]
     yaw_weight: Option<f64>,
     /// Flip the LQR's sign (a broken controller, for testing the checks).
     #[arg(long, hide = true)]
@@ -167,8 +166,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     let lqr_gains = match &args.gains {
         Some(path) => Some(bbr_tools::design::gains_file::load_gains(
             path,
-            &params_hash(loaded.model.params()),
-            loaded.model.kinematics(),
+            &loaded.model,
             loaded.config.lqr.loop_rate_hz,
         )?),
         None => None,

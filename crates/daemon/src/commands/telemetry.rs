@@ -40,7 +40,7 @@ pub struct TelemetryArgs {
     /// Stop when no sample came for this long [s] (an error if none came at
     /// all, or fewer than --count). Default: 5 s with --count, else wait
     /// forever.
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::duration_s)]
     timeout_s: Option<f64>,
 }
 

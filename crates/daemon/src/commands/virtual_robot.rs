@@ -49,10 +49,10 @@ pub struct VirtualRobotArgs {
     noise: NoiseKind,
     /// The body's initial pitch [deg] (it is held there until a command
     /// powers a motor).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = super::number::tilt_deg)]
     tilt_deg: f64,
     /// Stop after this long [s] (default: at SIGINT or SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = super::number::duration_s)]
     duration: Option<f64>,
     /// Run the devices under SCHED_FIFO at this priority (1 to 99; needs
     /// root or CAP_SYS_NICE, else a warning).
