@@ -26,6 +26,8 @@ enum Body {
 /// The simulated robot.
 pub struct SimRobot {
     body: Body,
+    /// The Euler-form model, to place the body (see [`SimRobot::right_by`]).
+    euler_model: BallBot,
     truth_model: TruthModel,
     imu: Imu,
     encoders: Encoders,
@@ -67,6 +69,7 @@ impl SimRobot {
         let substeps = (tick_s / PLANT_DT_S).round().max(1.0) as usize;
         let mut robot = Self {
             body,
+            euler_model,
             truth_model,
             last_imu: imu.sample(&SensorTruth::at_rest(params.g)),
             imu,
@@ -158,6 +161,30 @@ impl SimRobot {
         self.t_ns += self.tick_ns;
     }
 
+    /// Moves the body at rest toward upright by at most `max_rad` of tilt,
+    /// as a hand or a harness standing it up: the position and heading
+    /// stay, every rate is zero, and the IMU samples the new pose (a
+    /// fresh, noisy sample). The clock does not advance: the body is held.
+    pub fn right_by(&mut self, max_rad: f64) {
+        let mut x = self.euler;
+        let tilt = (x[2].cos() * x[3].cos()).clamp(-1.0, 1.0).acos();
+        let keep = if tilt > max_rad.max(0.0) {
+            (tilt - max_rad.max(0.0)) / tilt
+        } else {
+            0.0
+        };
+        x[2] *= keep;
+        x[3] *= keep;
+        x.fixed_rows_mut::<5>(5).fill(0.0);
+        match &mut self.body {
+            Body::Pose(_, p) => *p = PoseBallBot::from_euler(&self.euler_model, &x),
+            Body::Euler(_, e) => *e = x,
+        }
+        self.euler = x;
+        self.last_truth = self.truth(&Vector3::zeros(), &ExternalForce::default());
+        self.last_imu = self.imu.sample(&self.last_truth);
+    }
+
     /// The sensors' readings now.
     pub fn sense(&self) -> SensorFrame {
         let mut gyro = [Vector3::zeros(); MAX_GYRO_SAMPLES];
@@ -181,6 +208,11 @@ impl SimRobot {
                 applied_torque_nm: self.last_motor.torque_nm,
             }),
         }
+    }
+
+    /// The loop tick the robot is stepped at \[s\].
+    pub fn tick_s(&self) -> f64 {
+        self.tick_ns as f64 * 1e-9
     }
 
     /// The true state in the Euler coordinates of chapter 3.

@@ -10,13 +10,15 @@
 //! daemon's reactions; [`Injection::parse_line`] reads one from a line
 //! (`bbr run --virtual --inject-stdin`).
 //!
-//! With [`VirtualLink::with_harness`] the body hangs in a harness, as
-//! `bbr virtual-robot`'s does: it is caught and held where it is when the
-//! loop commands zero torque for [`CATCH_TICKS`] ticks in a row (a fault,
-//! a stop, idle or armed), and let go at the first non-zero torque. Held,
-//! the plant is not integrated, the sensors repeat (but for the gyro,
-//! which reads no rate) and no current flows. So a fault does not end in
-//! a fall, and reset and arm can recover from it.
+//! With [`VirtualLink::with_harness`] the body hangs in a harness: it is
+//! caught where it is when the loop commands zero torque for
+//! [`CATCH_TICKS`] ticks in a row (a fault, a stop, idle or armed), then
+//! stood up at [`RIGHTING_DEG_S`] (as an operator rights the robot before
+//! arming it again), and let go at the first non-zero torque. Held, the
+//! plant is not integrated, the IMU samples the held pose (the gyro reads
+//! no rate) and no current flows. So a fault does not end in a fall, and
+//! reset and arm recover from it: the arm waits until the estimate has
+//! settled upright.
 
 use crate::robot::SimRobot;
 use crate::scenario::Scenario;
@@ -30,6 +32,9 @@ use thiserror::Error;
 
 /// Ticks of zero torque in a row after which the harness catches the body.
 pub const CATCH_TICKS: u32 = 2;
+
+/// How fast the harness stands a caught body up \[deg/s\].
+pub const RIGHTING_DEG_S: f64 = 20.0;
 
 /// A fault to inject into the virtual robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -245,6 +250,8 @@ impl RobotLink for VirtualLink {
                 self.held = false;
             }
             if self.held {
+                let tick_s = self.robot.tick_s();
+                self.robot.right_by(RIGHTING_DEG_S.to_radians() * tick_s);
                 return;
             }
         }

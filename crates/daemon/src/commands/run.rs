@@ -147,10 +147,11 @@ pub struct RunArgs {
     /// Write the summary as JSON to this file, or - for standard output.
     #[arg(long)]
     summary_json: Option<String>,
-    /// Hang the virtual robot in a harness, as `bbr virtual-robot`'s: the
-    /// body is caught and held where it is when the loop commands zero
-    /// torque for two ticks (a fault, a stop), and let go at the next
-    /// torque; so a fault does not end in a fall, and reset and arm recover.
+    /// Hang the virtual robot in a harness: the body is caught when the
+    /// loop commands zero torque for two ticks (a fault, a stop), stood up
+    /// at 20 deg/s, and let go at the next torque; so a fault does not end
+    /// in a fall, and reset and arm recover (the arm waits for the estimate
+    /// to settle upright).
     #[arg(long, requires = "virtual_robot")]
     harness: bool,
     /// For tests (the soak): read faults to inject into the virtual robot
