@@ -68,11 +68,12 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
 }
 
 /// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
-/// 3 m move of the simulated robot within 1 cm, with quantized encoders and
-/// no slip, also while the heading turns by 90°. It is fed the true attitude,
-/// so this checks the odometry, not the attitude filters.
+/// 3 m move of the simulated robot within 10 µm (README's figure), with
+/// quantized encoders and no slip, also while the heading turns by 90°. It
+/// is fed the true attitude, so this checks the odometry, not the attitude
+/// filters.
 #[test]
-fn odometry_reconstructs_a_3_m_move_within_1_cm() {
+fn odometry_reconstructs_a_3_m_move_within_10_um() {
     let config = Config::load_or_embedded(None).unwrap();
     let p = config.robot_params().unwrap().model;
     for yaw_deg in [0.0f64, 90.0] {
@@ -105,11 +106,13 @@ fn odometry_reconstructs_a_3_m_move_within_1_cm() {
         })
         .unwrap();
         println!(
-            "odometry, turn {yaw_deg} deg: worst error {:.5} m over the move to ({:.3}, {:.3})",
-            worst, last_truth[0], last_truth[1]
+            "odometry, turn {yaw_deg} deg: worst error {:.2} um over the move to ({:.3}, {:.3})",
+            worst * 1e6,
+            last_truth[0],
+            last_truth[1]
         );
         assert!(last_truth[0] > 2.9, "the robot moved 3 m");
-        assert!(worst < 0.01, "turn {yaw_deg}: {worst}");
+        assert!(worst < 10e-6, "turn {yaw_deg}: {worst} m");
     }
 }
 
@@ -156,5 +159,14 @@ fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
     );
     assert!(db(p_fil) <= -10.0, "{} dB", db(p_fil));
     assert!(p_avg < p_raw, "averaging alone helps");
+    // README's figures, to the 0.1 dB it states them with: pinned from
+    // bbr's own output (the thesis shows the noisy torques and the rates'
+    // spectra, Fig. 5.4 and 5.6, but gives no band power).
+    assert!((db(p_avg) + 2.0).abs() < 0.05, "averaged: {} dB", db(p_avg));
+    assert!(
+        (db(p_fil) + 19.0).abs() < 0.05,
+        "averaged + FIR: {} dB",
+        db(p_fil)
+    );
     assert!(!fell_fil, "the robot balances with averaging and the FIR");
 }
