@@ -466,12 +466,27 @@ fn step_response(g: &TransferFunction, dt_s: f64, duration_s: f64, substeps: usi
 fn position_controllers_k1_k2_k3() {
     // The thesis: bandwidths (crossovers) about 0.12, 0.15, 0.18 Hz;
     // overshoot about 20, 30, 40 %; settling (2.5 %) 10-11, 7-8, 5-6 s.
+    // Settling: K3's is within the thesis's 5-6 s; K1's and K2's are not
+    // within theirs, and bbr pins its own (E14: 12.9 s and 8.2 s of the
+    // linear step response, docs/thesis-errata.md).
     let cases = [
-        (PositionSpec::thesis_k1(), 0.12, 20.0),
-        (PositionSpec::thesis_k2(), 0.15, 30.0),
-        (PositionSpec::thesis_k3(), 0.18, 40.0),
+        (
+            PositionSpec::thesis_k1(),
+            0.12,
+            20.0,
+            (10.0, 11.0),
+            Some(12.85),
+        ),
+        (
+            PositionSpec::thesis_k2(),
+            0.15,
+            30.0,
+            (7.0, 8.0),
+            Some(8.17),
+        ),
+        (PositionSpec::thesis_k3(), 0.18, 40.0, (5.0, 6.0), None),
     ];
-    for (spec, bw, overshoot) in cases {
+    for (spec, bw, overshoot, (settle_lo, settle_hi), settle_e14) in cases {
         let d = design_siso(
             &plants(),
             &SisoSpec {
@@ -511,6 +526,15 @@ fn position_controllers_k1_k2_k3() {
         assert!((m.crossover_hz().unwrap() - bw).abs() < 0.005);
         assert!((100.0 * (peak - 1.0) - overshoot).abs() < 1.0);
         assert!(gmax >= spec.gain);
+        let in_thesis_range = (settle_lo..=settle_hi).contains(&settle);
+        match settle_e14 {
+            // E14: outside the thesis's range, at bbr's own figure.
+            Some(bbr_s) => {
+                assert!(!in_thesis_range, "settling {settle} s");
+                assert!((settle - bbr_s).abs() < 0.015, "settling {settle} s");
+            }
+            None => assert!(in_thesis_range, "settling {settle} s"),
+        }
     }
     // K1 as printed in Eq. 4.32 (lead pole at 0.05 Hz, not 2 Hz) leaves
     // almost no phase margin and crosses over at 0.07 Hz, not 0.12 Hz.
