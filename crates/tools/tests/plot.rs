@@ -285,3 +285,94 @@ fn an_unwritable_directory_is_an_error_naming_it() {
     assert!(matches!(err, PlotError::CreateDir { .. }), "{err:?}");
     assert!(err.to_string().contains("blocker"), "{err}");
 }
+
+/// The y axis's tick labels of an SVG (right-aligned numbers): (y px, value).
+fn y_ticks(svg: &str) -> Vec<(f64, f64)> {
+    svg.split("<text ")
+        .skip(1)
+        .filter(|t| t.contains("text-anchor=\"end\""))
+        .filter_map(|t| {
+            let y: f64 = t.split("y=\"").nth(1)?.split('"').next()?.parse().ok()?;
+            let body = t.split('>').nth(1)?.split('<').next()?.trim();
+            Some((y, body.parse().ok()?))
+        })
+        .collect()
+}
+
+/// The y px of the horizontal dashes of `colour` that run across the chart
+/// (at least 20 dashes at one height: the legend's sample has a few).
+fn dashed_levels_px(svg: &str, colour: &str) -> Vec<f64> {
+    let mut count = std::collections::BTreeMap::<i64, usize>::new();
+    for p in svg.split("<polyline ").skip(1) {
+        if !p.contains(&format!("stroke=\"{colour}\"")) {
+            continue;
+        }
+        let Some(points) = p
+            .split("points=\"")
+            .nth(1)
+            .and_then(|s| s.split('"').next())
+        else {
+            continue;
+        };
+        let ys: Vec<i64> = points
+            .split_whitespace()
+            .filter_map(|xy| xy.split(',').nth(1)?.parse().ok())
+            .collect();
+        if ys.len() >= 2 && ys.iter().all(|&y| y == ys[0]) {
+            *count.entry(ys[0]).or_default() += 1;
+        }
+    }
+    count
+        .into_iter()
+        .filter(|&(_, n)| n >= 20)
+        .map(|(y, _)| y as f64)
+        .collect()
+}
+
+/// Issue 21: the pictures' data, not only that they are drawn: the torque
+/// plot's limit lines sit at the configured `[motors] max_torque_nm` and at
+/// the nominal 1.74 N m, read back through the y axis's own labels; the
+/// axis covers the limits and the torques.
+#[test]
+fn the_limit_lines_are_drawn_at_the_configured_torques() {
+    let recs = records(1200);
+    for max_torque_nm in [2.5, 3.75, 6.0] {
+        let dir = out_dir(&format!("limits_{max_torque_nm}"));
+        write_plots(&recs, None, max_torque_nm, &dir, "limits").unwrap();
+        let svg = std::fs::read_to_string(dir.join("torques.svg")).unwrap();
+        let ticks = y_ticks(&svg);
+        assert!(ticks.len() >= 4, "{ticks:?}");
+        // The axis's map from pixels to N m, from its first and last labels;
+        // every label between lies on it.
+        let (a, b) = (ticks[0], ticks[ticks.len() - 1]);
+        let nm_at = |y_px: f64| a.1 + (y_px - a.0) * (b.1 - a.1) / (b.0 - a.0);
+        let px_per_nm = ((b.0 - a.0) / (b.1 - a.1)).abs();
+        for (y, v) in &ticks {
+            assert!(
+                (nm_at(*y) - v).abs() < 1.0 / px_per_nm,
+                "label {v} at {y} px"
+            );
+        }
+        let tolerance_nm = 1.5 / px_per_nm;
+        for (colour, level) in [("#DC0000", max_torque_nm), ("#787878", 1.74)] {
+            let levels: Vec<f64> = dashed_levels_px(&svg, colour)
+                .into_iter()
+                .map(nm_at)
+                .collect();
+            assert_eq!(levels.len(), 2, "{colour}: {levels:?}");
+            assert!(
+                levels.iter().any(|l| (l - level).abs() < tolerance_nm)
+                    && levels.iter().any(|l| (l + level).abs() < tolerance_nm),
+                "{colour} at {levels:?}, configured ±{level} N m"
+            );
+        }
+        // The axis spans the limit (and the largest torque, 3 N m here)
+        // with its 10% of room.
+        let span = 1.1 * max_torque_nm.max(3.0);
+        let top = ticks.iter().map(|t| t.1).fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            top <= span + 1e-9 && top > 0.5 * span,
+            "top label {top}, span {span}"
+        );
+    }
+}
