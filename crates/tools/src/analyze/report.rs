@@ -491,6 +491,34 @@ fn zero_inertia_l(base: &bbr_plant::RobotParams, m_b1: f64) -> String {
     format!("{:.2} m", (b.i_b_prime_x / b.m_b).sqrt())
 }
 
+/// Where the thesis's kinematics's `fixed-inertia` grid stops being stable
+/// for a controller, over the masses (computed, for the report's prose).
+fn fixed_edge(
+    studies: &[Study],
+    pick: impl Fn(&Study) -> &super::thesis::ControllerStudy,
+) -> String {
+    find(studies, "thesis").map_or("-".into(), |s| {
+        let g = summarize_grid(&pick(s).grid_fixed);
+        m_range(g.min_stable_l, g.max_stable_l)
+    })
+}
+
+/// The l from which the physical model's thesis-rule grid has no linear
+/// model (its mass matrix indefinite): the least and the largest over the
+/// masses (the LQR's grid; the SISO's has the same points).
+fn physical_model_end(studies: &[Study]) -> String {
+    let ends: Vec<f64> = find(studies, "physical").map_or(Vec::new(), |s| {
+        summarize_grid(&s.lqr.grid)
+            .model_ends_at
+            .into_iter()
+            .filter_map(|(_, l)| l)
+            .collect()
+    });
+    let lo = ends.iter().copied().reduce(f64::min);
+    let hi = ends.iter().copied().reduce(f64::max);
+    m_range(lo, hi)
+}
+
 fn find<'a>(studies: &'a [Study], name: &str) -> Option<&'a Study> {
     studies.iter().find(|s| s.kinematics.name() == name)
 }
@@ -533,23 +561,27 @@ pub fn markdown(studies: &[Study]) -> String {
          l set directly: I_B' (about the ball's centre) from the cuboids with the new m_B1 and \
          I_B,x = I_B' − m_B l². Only (c) reproduces Fig. 6.2 and 6.10 (the LQR stable up to 0.85 m \
          for 10-30 kg, the SISO loop up to 0.95 m at 30 kg with its phase margin falling to about \
-         30° there); (a) and (b) put the LQR's edge near 0.7 m and the SISO's near 1.1 m for every \
-         mass (in bbr's trials with the thesis's config; (a) is the `fixed-inertia` grid of the \
-         tables below). bbr's default body rule, `thesis`, is therefore (c). Under it a sweep of l \
+         30° there); (a), the `fixed-inertia` grid of the tables below, puts the LQR's edge at \
+         l = {} and the SISO's at l = {} over m_B1 = 0-30 kg (the thesis's kinematics), and (b) was \
+         as far from the figures in bbr's trials (it is not run here). bbr's default body rule, \
+         `thesis`, is therefore (c). Under it a sweep of l \
          holds m_B, I_B' and I_B,z fixed — and I_B,x = I_B' − m_B l² is negative, which no body has, \
          above l = {} at 6.2 kg and {} at 30 kg (this config): the thesis's stable region above \
          that describes no robot. With the thesis's kinematics (whose body velocity counts the tilt \
          twice, so that the pitch inertia about the ball's centre carries 4 m_B l²) the linearized \
          mass matrix stays positive definite there and the linear analysis goes through, as it did \
-         for the thesis; with the physical kinematics it is indefinite beyond about 0.6 m and those \
-         points have no model at all. The rule `fixed-inertia`, (a), is given beside it as a grid in \
+         for the thesis; with the physical kinematics it is indefinite from l = {} on \
+         (depending on m_B1) and those points have no model at all. The rule `fixed-inertia`, (a), is given beside it as a grid in \
          which every point is a body.\n",
+        fixed_edge(studies, |s| &s.lqr),
+        fixed_edge(studies, |s| &s.siso),
         studies
             .first()
             .map_or("-".into(), |s| zero_inertia_l(&s.base, 6.2)),
         studies
             .first()
             .map_or("-".into(), |s| zero_inertia_l(&s.base, 30.0)),
+        physical_model_end(studies),
     );
     let heads: Vec<String> = studies
         .iter()
@@ -750,7 +782,7 @@ fn physical_conclusions(studies: &[Study]) -> String {
          0.5 to 5 kg is stable, with an infinite upward gain margin; the margins move as the table \
          shows.\n\
          * **The grid under the thesis's body rule** ends where the body does: LQR stable up to \
-         {}, SISO up to {} over 0-30 kg; beyond about 0.6 m the mass matrix is indefinite \
+         {}, SISO up to {} over 0-30 kg; from l = {} on (depending on m_B1) the mass matrix is indefinite \
          (I_B,x = I_B' − m_B l² < 0) and there is no robot. The thesis's conclusion that the centre \
          of mass may rise to 0.85 m (LQR) or 0.95 m (SISO) does not survive: it rests on bodies \
          that cannot exist, in a kinematics that counts the tilt twice.\n\
@@ -767,6 +799,7 @@ fn physical_conclusions(studies: &[Study]) -> String {
          the thesis model's, while the SISO leads, with a far higher gain, still do.\n",
         m_range(lg.min_stable_l, lg.max_stable_l),
         m_range(sg.min_stable_l, sg.max_stable_l),
+        physical_model_end(studies),
         m_range(lf.min_stable_l, lf.max_stable_l),
         m_range(sf.min_stable_l, sf.max_stable_l),
         deg(lf.phase_margin_range_deg.0),
