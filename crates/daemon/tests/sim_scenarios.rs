@@ -79,9 +79,9 @@ fn inverse_step() {
             "the 10 deg step saturates the motors"
         );
         assert!(!lqr.fell && lqr.peak_tilt_deg <= 10.0 + 1e-9);
-        // SISO settles faster than the thesis's "about 2 s": its figure is of
-        // the unsaturated cascade with a pitch-reference step (the linear
-        // check gives 2.7 s); here the motors saturate and the lead's
+        // SISO settles faster than the thesis's "about 2 s" (E27): its figure
+        // is of the unsaturated cascade with a pitch-reference step (the
+        // linear check gives 2.7 s); here the motors saturate and the lead's
         // high-frequency gain brings the body back in about a second.
         let siso = sim(&setup(ControllerKind::Siso, kin), &sc);
         let t = siso.settling_time_s.unwrap();
@@ -109,6 +109,7 @@ fn move_to_3_1() {
         );
         assert!(s.position_error_m.unwrap() < 0.025 * 10f64.sqrt());
     }
+    // E15, E27: pinned at bbr's 7.0 s, the thesis's about 5.2 s.
     let lqr = sim(&setup(ControllerKind::Lqr, Kinematics::Thesis), &sc);
     assert!(
         (lqr.settling_time_s.unwrap() - 7.0).abs() < 0.2,
