@@ -1,6 +1,7 @@
 //! Must-show 5 of issue 7: the loop (`bbr run`) and the virtual robot
 //! (`bbr virtual-robot`) over pseudo-terminals keep the robot balanced,
-//! the true tilt under 2°.
+//! the true tilt under 0.6° (README: 0.29° over 30 s in a release build;
+//! 0.31° measured in the 10 s of CI, the start included).
 //!
 //! The duration is `BBR_VIRTUAL_ROBOT_S` seconds (default 10, so that CI
 //! stays short; 30 for the issue's full run), the ODrive variant a third of
@@ -198,7 +199,7 @@ fn check_balanced(summary: &Value, report: &Value, d: f64) {
     assert_eq!(report["host_releases"], 1, "{report}");
     assert!(f(report, "watchdog_s") < 0.5, "{report}");
     let peak = f(report, "peak_tilt_deg");
-    assert!(peak < 2.0, "true tilt peaked at {peak:.3} deg");
+    assert!(peak < 0.6, "true tilt peaked at {peak:.3} deg");
     // The loop saw almost every IMU sample (a loaded 2-core machine may
     // make it miss a few).
     assert_eq!(summary["final_mode"], "balancing", "{summary}");
