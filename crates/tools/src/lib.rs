@@ -9,6 +9,7 @@
 //! loop (`bbr-robot`), the simulated robot (`bbr-sim`).
 
 pub mod analyze;
+pub mod chapter5;
 pub mod design;
 pub mod plot;
 pub mod progress;
