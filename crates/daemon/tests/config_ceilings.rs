@@ -10,14 +10,7 @@ use bbr_daemon::config::Config;
 use std::process::Command;
 
 mod config_common;
-use config_common::{SERIAL, SHIPPED, with};
-
-fn refusal(text: &str) -> String {
-    match Config::from_toml(text, "robot.toml") {
-        Ok(_) => panic!("accepted: {text}"),
-        Err(e) => e.to_string(),
-    }
-}
+use config_common::{SERIAL, SHIPPED, refusal, with};
 
 /// The values of the issue, each refused with the field and the bound.
 #[test]

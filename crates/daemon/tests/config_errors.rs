@@ -4,14 +4,7 @@ use bbr_daemon::config::{Config, LoadError};
 use std::path::Path;
 
 mod config_common;
-use config_common::{SERIAL, SHIPPED, with};
-
-fn message(text: &str) -> String {
-    match Config::from_toml(text, "robot.toml") {
-        Ok(_) => panic!("accepted"),
-        Err(e) => e.to_string(),
-    }
-}
+use config_common::{SERIAL, SHIPPED, refusal as message, with};
 
 #[test]
 fn the_shipped_file_loads() {

@@ -1,6 +1,15 @@
 #![allow(dead_code)] // each test binary uses a part of it
 //! The shipped configuration with one value changed, for the config tests.
 
+/// The loader's refusal of `text` (named `robot.toml`); panics if it is
+/// taken.
+pub fn refusal(text: &str) -> String {
+    match bbr_daemon::config::Config::from_toml(text, "robot.toml") {
+        Ok(_) => panic!("accepted: {text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
 /// The shipped `config/robot.toml`.
 pub const SHIPPED: &str = include_str!("../../../../config/robot.toml");
 
