@@ -17,6 +17,7 @@
 //!
 //! [`LoopRecord`]: bbr_robot::loop_record::LoopRecord
 
+pub mod chunk;
 pub mod header;
 pub mod json_schema;
 pub mod messages;

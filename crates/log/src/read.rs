@@ -157,17 +157,37 @@ impl LogFile {
         if self.header.clock != super::header::LogClock::Wall {
             return None;
         }
-        let m = mcap::MessageStream::new_with_options(
+        let (log_time, data) = self.first_message()?;
+        let v: serde_json::Value = serde_json::from_slice(&data).ok()?;
+        let ts = v.get("timestamp")?;
+        let t_ns = ts.get("sec")?.as_u64()? * 1_000_000_000 + ts.get("nsec")?.as_u64()?;
+        log_time.checked_sub(t_ns)
+    }
+
+    /// The first message of the first chunk that reads: its log time and
+    /// data (chunks read as in [`Self::for_each_record`], bounded).
+    fn first_message(&self) -> Option<(u64, Vec<u8>)> {
+        let reader = mcap::read::LinearReader::new_with_options(
             &self.bytes,
             mcap::read::Options::IgnoreEndMagic.into(),
         )
-        .ok()?
-        .next()?
         .ok()?;
-        let v: serde_json::Value = serde_json::from_slice(&m.data).ok()?;
-        let ts = v.get("timestamp")?;
-        let t_ns = ts.get("sec")?.as_u64()? * 1_000_000_000 + ts.get("nsec")?.as_u64()?;
-        m.log_time.checked_sub(t_ns)
+        for rec in reader {
+            let Record::Chunk { header, data } = rec.ok()? else {
+                continue;
+            };
+            let Ok(records) = super::chunk::records(&header, &data) else {
+                continue;
+            };
+            let first = records.into_iter().find_map(|r| match r {
+                Record::Message { header, data } => Some((header.log_time, data.into_owned())),
+                _ => None,
+            });
+            if first.is_some() {
+                return first;
+            }
+        }
+        None
     }
 
     /// Calls `on_record` with every tick's record, in the file's order,
@@ -364,24 +384,20 @@ impl Ticks<'_> {
                 reason,
             });
         };
-        let inner = match mcap::read::ChunkReader::new(header, data) {
+        let records = match super::chunk::records(&header, data) {
             Ok(r) => r,
-            Err(e) => {
-                bad(e.to_string(), &mut self.rec);
+            Err(reason) => {
+                bad(reason, &mut self.rec);
                 return Ok(());
             }
         };
-        for r in inner {
+        for r in records {
             match r {
-                Ok(Record::Channel(c)) => self.define(c.id, &c.topic),
-                Ok(Record::Message { header, data }) => {
+                Record::Channel(c) => self.define(c.id, &c.topic),
+                Record::Message { header, data } => {
                     self.messages.push((header, data.into_owned()));
                 }
-                Ok(_) => {}
-                Err(e) => {
-                    bad(e.to_string(), &mut self.rec);
-                    return Ok(());
-                }
+                _ => {}
             }
         }
         self.rec.chunks += 1;
