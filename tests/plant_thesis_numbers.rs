@@ -52,6 +52,9 @@ fn thesis_kinematics_reproduces_eq_4_16_and_4_26() {
     assert!(rel(num[0], -0.8485) < 5e-3, "{:?}", plant.position);
     assert_eq!(num[1], 0.0);
     assert!(rel(num[2], 4.029) < 5e-3, "{:?}", plant.position);
+    // docs/thesis-errata.md, E15: 4 m/s² needs a lean of 4/k: 57°.
+    let lean_deg = (4.0 / num[2]).to_degrees();
+    assert!((lean_deg - 57.0).abs() < 0.5, "{lean_deg}");
     // Poles ±3.3894 rad/s (Eq. 4.17) and the RHP zero at 0.34683 Hz (Eq. 4.28).
     let pole = plant
         .pitch
@@ -85,6 +88,9 @@ fn physical_kinematics_figures() {
     let num = plant.position.num().coeffs();
     assert!(rel(num[0], -0.5130) < 2e-3, "{:?}", plant.position);
     assert!(rel(num[2], 6.834) < 2e-3, "{:?}", plant.position);
+    // docs/thesis-errata.md, E15: 4 m/s² needs a lean of 4/k: 34°.
+    let lean_deg = (4.0 / num[2]).to_degrees();
+    assert!((lean_deg - 34.0).abs() < 0.5, "{lean_deg}");
 }
 
 fn eq_2_26_fit() -> PlanarParams {
@@ -158,4 +164,71 @@ fn xy_plane_has_the_form_of_eq_2_37() {
     assert!(b[1] < 0.0);
     // With Table A.1's values this is about -24.5 rad/s^2 per N m, not the printed -22.2295.
     assert!(rel(b[1], -24.53) < 2e-3, "{}", b[1]);
+    // docs/thesis-errata.md: the computed m_W = 0.955 kg (Eq. 2.69) gives that; the
+    // m_W = 0.995 kg Table A.1 prints gives -24.25, neither -22.2295.
+    assert!((p.m_w - 0.955).abs() < 1e-12, "{}", p.m_w);
+    let den_995 = p.i_b_xy * p.r_w.powi(2)
+        + 0.995 * p.r_w.powi(2) * (p.r_s + p.r_w).powi(2)
+        + p.i_w_xy * p.r_s.powi(2);
+    assert!(rel(-p.r_s * p.r_w / den_995, -24.25) < 2e-3);
+}
+
+/// docs/thesis-errata.md (Table A.1 and Eq. 3.32-3.35): I_B,x = 0.876 kg m²
+/// is I_B' (computed for the cuboid model) less m_B l² with the measured
+/// l = 0.405 m; with the cuboid model's own centre of mass (Eq. 3.35,
+/// 0.433 m) it would be about 0.64 kg m².
+#[test]
+fn table_a1_s_i_b_x_mixes_the_measured_l_with_the_cuboid_inertia() {
+    let p = thesis_robot();
+    assert_eq!(p.model.l, 0.405);
+    assert!(rel(p.model.i_b_x, 0.876) < 2e-3, "{}", p.model.i_b_x);
+    assert!((p.l_eq_3_35 - 0.433).abs() < 5e-4, "{}", p.l_eq_3_35);
+    let consistent = p.i_b_prime_x - p.model.m_b * p.l_eq_3_35.powi(2);
+    assert!(rel(consistent, 0.642) < 5e-3, "{consistent}");
+}
+
+/// README's models table, to the digits it prints: the transfer functions
+/// of both kinematics and the RHP zero of ψy → x_S.
+#[test]
+fn readme_s_models_table_to_its_printed_digits() {
+    let p = thesis_robot();
+    let rhp_zero_hz = |plant: &DecoupledPlant| {
+        plant
+            .position
+            .zeros()
+            .iter()
+            .map(|z| z.re)
+            .fold(f64::MIN, f64::max)
+            / (2.0 * std::f64::consts::PI)
+    };
+    let mut k_lf = Vec::new();
+    for (kin, want) in [
+        (
+            Kinematics::Thesis,
+            ["-3.545", "-11.49", "26.51", "-0.8485", "4.028", "0.347"],
+        ),
+        (
+            Kinematics::Physical,
+            ["-4.659", "-25.62", "26.51", "-0.5130", "6.834", "0.581"],
+        ),
+    ] {
+        let plant = DecoupledPlant::of(&BallBot::new(p.model, kin)).unwrap();
+        let pitch_num = plant.pitch.num().coeffs()[0];
+        let pitch_den = plant.pitch.den().coeffs()[2];
+        let yaw = plant.yaw.num().coeffs()[0];
+        let pos = plant.position.num().coeffs();
+        let got = [
+            format!("{pitch_num:.3}"),
+            format!("{pitch_den:.2}"),
+            format!("{yaw:.2}"),
+            format!("{:.4}", pos[0]),
+            format!("{:.3}", pos[2]),
+            format!("{:.3}", rhp_zero_hz(&plant)),
+        ];
+        assert_eq!(got, want, "{kin:?}");
+        k_lf.push(pos[2]);
+    }
+    // README, the simulator: the thesis's kinematics needs 70% more lean
+    // per acceleration than the physical model (errata E15, E27).
+    assert_eq!(format!("{:.0}", (k_lf[1] / k_lf[0] - 1.0) * 100.0), "70");
 }

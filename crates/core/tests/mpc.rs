@@ -290,6 +290,11 @@ fn a_previewed_move_makes_it_lean_before_the_reference_moves_with(solver: MpcSol
     );
     assert!(lean > 0.5f64.to_radians(), "lean {lean} rad");
     assert!(back < -1e-3, "no back-off: {back} m");
+    // README, "Model-predictive position control": 4.4° and 28 mm of
+    // back-off ahead of a move that starts 0.4 s later (pinned from bbr's
+    // two solvers, which agree).
+    assert_eq!(format!("{:.1}", lean.to_degrees()), "4.4");
+    assert_eq!(format!("{:.0}", -back * 1e3), "28");
     assert!(lean_still.abs() < 1e-6, "{lean_still}");
 }
 

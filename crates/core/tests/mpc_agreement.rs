@@ -203,22 +203,28 @@ fn agreement() -> Agreement {
 #[test]
 fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
     let a = agreement();
+    // README, "The QP solver": 4.4e-7 in the cost (measured 4.35e-7).
     assert!(
-        a.worst_dj <= 1e-5,
+        a.worst_dj <= 5e-7,
         "cost: {:e} at plan {}",
         a.worst_dj,
         a.worst_dj_at
     );
     // What the first input does reach (issue 18 asks 1e-6: the ignored
     // test below): 5.6e-3 since a warm start not converged in 12 iterations
-    // restarts cold (2.3e-3 before; the restarted solve ends on another
-    // iterate within the tolerance).
+    // restarts cold (the restarted solve ends on another iterate within
+    // the tolerance).
     assert!(
         a.worst_du <= 6e-3,
         "first input: {:e} at plan {}",
         a.worst_du,
         a.worst_du_at
     );
+    // README's figures, pinned from bbr and clarabel on these plans (no
+    // other reference): 5.6e-3 in the first input, and clarabel at its
+    // default tolerance 1e-8 is itself 6.3e-4 off its own at 1e-10.
+    assert_eq!(format!("{:.1e}", a.worst_du), "5.6e-3");
+    assert_eq!(format!("{:.1e}", a.clarabel_du), "6.3e-4");
 }
 
 #[test]

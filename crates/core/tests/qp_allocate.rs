@@ -191,6 +191,9 @@ fn agrees_with_clarabel_on_random_inputs() {
     );
     assert!(inside > 300 && outside > 300, "{inside} / {outside}");
     assert!(worst_obj < 1e-9);
+    // README, "Torque allocation under saturation": to 1e-8 N m (4.8e-9
+    // measured; clarabel at its default tolerance is the reference).
+    assert!(worst_w < 1e-8, "{worst_w:e}");
 }
 
 #[test]

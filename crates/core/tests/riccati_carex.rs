@@ -261,3 +261,50 @@ fn a_marginal_uncontrollable_mode_is_refused_by_name() {
         other => panic!("{other:?}"),
     }
 }
+
+/// README's figures of scipy on the collection come from the fixture (made
+/// by `scripts/gen_riccati_fixtures.py carex`, 80-digit references): 16 cases
+/// solved, scipy's error from 2.2e-16 to 7.8e-2 over them, and the
+/// near-marginal Ex. 2.8 whose closed loops README quotes.
+#[test]
+fn readme_s_scipy_figures_are_the_fixture_s() {
+    let fixture = fixture();
+    assert_eq!(fixture.cases.len(), 17, "16 solved and one refused");
+    let case = |name: &str| {
+        fixture
+            .cases
+            .iter()
+            .find(|c| c.name == name)
+            .unwrap_or_else(|| panic!("no case {name}"))
+    };
+    let scipy = |name: &str| format!("{:.1e}", case(name).scipy_relative_error);
+    assert_eq!(scipy("carex_2_1_eps1e-08"), "1.3e-8");
+    assert_eq!(scipy("carex_2_4_eps1e-08"), "1.0e-9");
+    assert_eq!(scipy("carex_4_1_n21"), "3.0e-7");
+    assert_eq!(scipy("carex_2_8_eps1e-06"), "2.1e-4");
+    assert_eq!(scipy("carex_2_8_eps1e-07"), "1.1e-2");
+    let solved = fixture
+        .cases
+        .iter()
+        .filter(|c| c.name != "carex_2_8_eps1e-07");
+    let (lo, hi) = solved.fold((f64::INFINITY, 0.0f64), |(lo, hi), c| {
+        (
+            lo.min(c.scipy_relative_error),
+            hi.max(c.scipy_relative_error),
+        )
+    });
+    assert_eq!(
+        (format!("{lo:.1e}"), format!("{hi:.1e}")),
+        ("2.2e-16".into(), "7.8e-2".into())
+    );
+    let nearest = |name: &str| {
+        case(name)
+            .closed_loop_eigenvalues_re
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    assert_eq!(format!("{:.1e}", nearest("carex_2_8_eps1e-06")), "-5.0e-13");
+    assert_eq!(format!("{:.1e}", nearest("carex_2_8_eps1e-07")), "-4.8e-15");
+    assert_eq!(ROUNDING_FLOOR_ULPS, 8.0);
+}

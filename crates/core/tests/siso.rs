@@ -80,6 +80,12 @@ fn pitch_loop_eq_4_19_4_20() {
         rel(designed.gain(), -226.0)
     );
     assert!(rel(designed.gain(), -226.0) < 0.002);
+    // docs/thesis-errata.md: the unity-crossover gain is -226.39, not -226.
+    assert!(
+        (designed.gain() + 226.39).abs() < 0.005,
+        "{}",
+        designed.gain()
+    );
     // The printed time constants are these, rounded to 4 digits.
     assert!(rel(designed.tau_zero_s(), 0.07074) < 1e-4);
     assert!(rel(designed.tau_pole_s(), 0.004421) < 1e-5);
@@ -113,6 +119,8 @@ fn pitch_loop_eq_4_19_4_20() {
     );
     assert!(m.closed_loop_stable);
     assert!((m.phase_margin_deg - 62.0).abs() < 1.0);
+    // README: 61.9°.
+    assert_eq!(format!("{:.1}", m.phase_margin_deg), "61.9");
     assert_eq!(m.gain_crossovers.len(), 1);
     assert!((m.crossover_hz().unwrap() - 8.986).abs() < 1e-3);
     // "Infinite gain margin" holds upward only: the open loop has a RHP
@@ -181,6 +189,8 @@ fn yaw_loop_eq_4_23_to_4_25() {
         m.downward_gain_margin
     );
     assert!((m.phase_margin_deg - 62.0).abs() < 1.0);
+    // README: 61.9°.
+    assert_eq!(format!("{:.1}", m.phase_margin_deg), "61.9");
     // A double integrator with a lead: stable for every positive gain.
     assert_eq!(m.upward_gain_margin.unwrap().db, f64::INFINITY);
     assert_eq!(m.downward_gain_margin.unwrap().db, f64::INFINITY);
@@ -398,6 +408,8 @@ fn position_loop_eq_4_36() {
     );
     assert!(m.closed_loop_stable);
     assert!((m.phase_margin_deg - 44.0).abs() < 1.0);
+    // README: 44.0°.
+    assert_eq!(format!("{:.1}", m.phase_margin_deg), "44.0");
     assert!((m.crossover_hz().unwrap() - 0.147).abs() < 1e-3);
     // The thesis: "infinite gain margin". It is finite: 8.1 dB at 0.745 Hz.
     let gm = m.upward_gain_margin.unwrap();
@@ -437,7 +449,7 @@ fn position_loop_eq_4_36() {
         m35.phase_margin_deg,
         m35.upward_gain_margin
     );
-    assert!(e35 > 0.01 && e35 < 0.02);
+    assert!((0.0135..0.0145).contains(&e35), "{e35}");
     assert_eq!(d35.position_loop.minreal(1e-6).den().degree(), 7);
 }
 

@@ -113,4 +113,11 @@ fn the_qp_allocator_recovers_from_a_larger_tilt_than_clipping() {
         tilt_first < clip,
         "qp(1e-4) {tilt_first} deg, clip {clip} deg"
     );
+    // README's figures to the tenth of a degree it prints (the bisection
+    // ends within 0.01°; pinned from bbr: no independent reference).
+    let shown: Vec<String> = [clip, default, balanced, heavy, tilt_first]
+        .iter()
+        .map(|d| format!("{d:.1}"))
+        .collect();
+    assert_eq!(shown, ["29.6", "33.8", "31.6", "33.5", "25.8"]);
 }

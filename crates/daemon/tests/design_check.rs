@@ -39,6 +39,8 @@ fn thesis_kinematics_figures() {
     assert!((3.0..4.0).contains(&t_lqr), "{t_lqr}");
     let t_siso = value(&siso, 4, "inverse step", "settling");
     assert!((2.0..3.0).contains(&t_siso), "{t_siso}");
+    // docs/thesis-errata.md, E27: the linear cascade's 2.7 s.
+    assert!((t_siso - 2.7).abs() < 0.05, "{t_siso}");
     let lqr5 = value(&lqr, 5, "roll disturbance 5", "peak");
     let lqr15 = value(&lqr, 5, "roll disturbance 15", "peak");
     assert!(lqr5 < 1.74 && lqr15 < 3.75, "{lqr5} {lqr15}");
@@ -46,13 +48,25 @@ fn thesis_kinematics_figures() {
     let siso15 = value(&siso, 5, "roll disturbance 15", "peak");
     assert!((2.0..3.75).contains(&siso5), "{siso5}");
     assert!(siso15 > 3.75, "{siso15}");
+    // README's figures of `bbr design check --kinematics thesis`, to the
+    // digits it prints them with (pinned from bbr; the thesis's are the
+    // ranges above).
+    let printed = [t_lqr, t_siso, lqr5, lqr15, siso5, siso15].map(|v| format!("{v:.2}"));
+    assert_eq!(printed, ["3.61", "2.72", "0.60", "1.80", "3.29", "9.87"]);
     // Requirement 2 of the LQR: the thesis's per-coordinate PD loop passes
     // it, the loop broken at the plant input (the whole state feedback) does not.
-    assert!(value(&lqr, 2, "LQR, pitch PD", "max |S|") <= -14.0);
+    let s_pd = value(&lqr, 2, "LQR, pitch PD", "max |S|");
+    assert!(s_pd <= -14.0, "{s_pd}");
+    // docs/thesis-errata.md, E16: -18.9 dB (pinned from bbr).
+    assert!((s_pd - -18.9).abs() < 0.05, "{s_pd}");
     let s_input = value(&lqr, 2, "LQR, loop at the pitch input", "max |S|");
     assert!((s_input - -11.24).abs() < 0.05, "{s_input}");
     // The LQR's guaranteed margins at the plant input: PM ≥ 60°, GM infinite upward.
-    assert!(value(&lqr, 1, "LQR, loop at the pitch input", "phase margin") >= 60.0);
+    let pm = value(&lqr, 1, "LQR, loop at the pitch input", "phase margin");
+    assert!(pm >= 60.0, "{pm}");
+    // docs/thesis-errata.md, E13: 84.6° (pinned from bbr; the thesis gives
+    // only the bound).
+    assert!((pm - 84.6).abs() < 0.05, "{pm}");
     assert!(
         value(
             &lqr,
@@ -86,6 +100,7 @@ fn physical_model_figures() {
     // It settles faster than the 2 s lower bound: the physical plant is faster.
     let t = value(&siso, 4, "inverse step", "settling");
     assert!(t < 2.0, "{t}");
+    assert_eq!(format!("{t:.2}"), "1.54", "README's figure");
     assert!(!siso.pass());
 }
 

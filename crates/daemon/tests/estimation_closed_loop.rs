@@ -63,8 +63,9 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
     assert!(kf < 0.7 * cf, "complementary {cf}, Kalman {kf}");
     // Pinned figures (README; with the accelerometer compensated for the
     // IMU's acceleration, the default: 0.266 and 0.109 without).
-    assert!((cf - 0.265).abs() < 0.01, "{cf}");
-    assert!((kf - 0.111).abs() < 0.01, "{kf}");
+    assert!((cf - 0.265).abs() < 0.0005, "{cf}");
+    assert!((kf - 0.111).abs() < 0.0005, "{kf}");
+    assert_eq!(format!("{:.0}", (1.0 - kf / cf) * 100.0), "58", "58% lower");
 }
 
 /// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a

@@ -52,6 +52,41 @@ fn simulate(
 
 const ESTIMATORS: [EstimatorKind; 2] = [EstimatorKind::Complementary, EstimatorKind::Kalman];
 
+/// A figure as README prints it: `decimals` after the point, `never` for a
+/// move that does not settle.
+fn shown(v: Option<f64>, decimals: usize) -> String {
+    v.map_or("never".into(), |v| format!("{v:.decimals$}"))
+}
+
+/// README's in-motion figures of one run, per estimator (complementary,
+/// Kalman): settling [s], peak tilt [°], RMS tilt estimation error [°].
+struct Shown {
+    settling: [&'static str; 2],
+    peak: [&'static str; 2],
+    rms: [&'static str; 2],
+}
+
+/// `decimals`: of the peak tilt and of the RMS error.
+fn assert_shown(what: &str, runs: &[Summary; 2], want: &Shown, decimals: [usize; 2]) {
+    for (i, s) in runs.iter().enumerate() {
+        assert_eq!(
+            shown(s.settling_time_s, 2),
+            want.settling[i],
+            "{what} {i}: settling"
+        );
+        assert_eq!(
+            shown(Some(s.peak_tilt_deg), decimals[0]),
+            want.peak[i],
+            "{what} {i}: peak"
+        );
+        assert_eq!(
+            shown(Some(s.rms_tilt_estimation_error_deg), decimals[1]),
+            want.rms[i],
+            "{what} {i}: RMS"
+        );
+    }
+}
+
 #[test]
 fn the_default_compensation_is_the_blend() {
     assert_eq!(
@@ -76,6 +111,8 @@ fn compensation_cuts_the_tilt_error_during_a_move() {
         0.0,
     );
     let t_truth = truth.settling_time_s.unwrap();
+    let mut plains = Vec::new();
+    let mut comps = Vec::new();
     for est in ESTIMATORS {
         let go = |c| {
             simulate(
@@ -90,6 +127,8 @@ fn compensation_cuts_the_tilt_error_during_a_move() {
         };
         let plain = go(AccelCompensation::None);
         let comp = go(AccelCompensation::Blend);
+        plains.push(plain.clone());
+        comps.push(comp.clone());
         println!(
             "{}: RMS tilt estimation error {:.4} deg uncompensated, {:.4} deg compensated; \
              settling {:?} s / {:?} s (truth {t_truth:.2} s); peak tilt {:.2} / {:.2} deg (truth {:.2})",
@@ -114,7 +153,48 @@ fn compensation_cuts_the_tilt_error_during_a_move() {
         let t = comp.settling_time_s.unwrap();
         assert!((t - t_truth).abs() < 0.5, "{}: {t} s", est.name());
         assert!((comp.peak_tilt_deg - truth.peak_tilt_deg).abs() < 0.5);
+        // docs/thesis-errata.md, E23, to the digits it gives (pinned from
+        // bbr: the thesis has no move with ideal sensors).
+        let (plain_deg, comp_deg) = match est {
+            EstimatorKind::Complementary => (2.85, 0.036),
+            _ => (2.06, 0.041),
+        };
+        let (p, c) = (
+            plain.rms_tilt_estimation_error_deg,
+            comp.rms_tilt_estimation_error_deg,
+        );
+        assert!((p - plain_deg).abs() < 0.005, "{}: {p}", est.name());
+        assert!((c - comp_deg).abs() < 0.0005, "{}: {c}", est.name());
+        if est == EstimatorKind::Complementary {
+            assert_eq!(plain.settling_time_s, None, "it never settles");
+            assert!(
+                (plain.peak_tilt_deg - 17.9).abs() < 0.05,
+                "{}",
+                plain.peak_tilt_deg
+            );
+        }
     }
+    assert!(
+        (truth.peak_tilt_deg - 10.2).abs() < 0.05,
+        "{}",
+        truth.peak_tilt_deg
+    );
+    // README, "In motion": the move to (0.5, 0.2) with ideal sensors
+    // (pinned from bbr: the thesis has no such move).
+    let two = |v: Vec<Summary>| <[Summary; 2]>::try_from(v).expect("two estimators");
+    let before = Shown {
+        settling: ["never", "9.65"],
+        peak: ["17.9", "17.1"],
+        rms: ["2.85", "2.06"],
+    };
+    assert_shown("uncompensated", &two(plains), &before, [1, 2]);
+    let after = Shown {
+        settling: ["4.38", "4.55"],
+        peak: ["10.5", "10.4"],
+        rms: ["0.036", "0.041"],
+    };
+    assert_shown("compensated", &two(comps), &after, [1, 3]);
+    assert_eq!(shown(truth.settling_time_s, 2), "4.42");
 }
 
 /// The move (0, 0) → (3, 1) with the `thesis` noise settles for both
@@ -135,9 +215,13 @@ fn the_move_to_3_1_with_thesis_noise_settles_with_the_truths_peak_tilt() {
     };
     let truth = go(EstimatorKind::Truth, AccelCompensation::None);
     let t_truth = truth.settling_time_s.unwrap();
+    let mut plains = Vec::new();
+    let mut comps = Vec::new();
     for est in ESTIMATORS {
         let plain = go(est, AccelCompensation::None);
         let comp = go(est, AccelCompensation::Blend);
+        plains.push(plain.clone());
+        comps.push(comp.clone());
         println!(
             "{}: settling {:?} s uncompensated, {:?} s compensated (truth {t_truth:.2} s); \
              peak tilt {:.2} / {:.2} deg (truth {:.2}); RMS estimation error {:.4} / {:.4} deg",
@@ -162,6 +246,52 @@ fn the_move_to_3_1_with_thesis_noise_settles_with_the_truths_peak_tilt() {
         assert!(plain.peak_tilt_deg > truth.peak_tilt_deg + 3.0);
         assert!(comp.rms_tilt_estimation_error_deg < 0.2 * plain.rms_tilt_estimation_error_deg);
     }
+    // README, "In motion": the move to (3, 1) with the `thesis` noise
+    // (pinned from bbr; seed 1).
+    let two = |v: Vec<Summary>| <[Summary; 2]>::try_from(v).expect("two estimators");
+    let before = Shown {
+        settling: ["13.95", "7.27"],
+        peak: ["12.6", "12.2"],
+        rms: ["2.52", "2.54"],
+    };
+    assert_shown("uncompensated", &two(plains), &before, [1, 2]);
+    let after = Shown {
+        settling: ["4.62", "4.61"],
+        peak: ["8.74", "8.53"],
+        rms: ["0.28", "0.23"],
+    };
+    assert_shown("compensated", &two(comps), &after, [2, 2]);
+    assert_eq!(shown(truth.settling_time_s, 2), "6.00");
+    assert_eq!(shown(Some(truth.peak_tilt_deg), 2), "8.55");
+}
+
+/// README, "In motion": the differenced velocity alone (`velocity`) feeds
+/// the estimate back through the ball's velocity: on the move to (0.5, 0.2)
+/// with ideal sensors it is worse than no compensation with the
+/// complementary filter, and neither estimator settles.
+#[test]
+fn the_differenced_velocity_alone_does_not_settle_the_small_move() {
+    let mut rms = Vec::new();
+    for est in ESTIMATORS {
+        let v = simulate(
+            est,
+            AccelCompensation::Velocity,
+            "off",
+            ScenarioKind::Move,
+            15.0,
+            Some([0.5, 0.2]),
+            0.0,
+        );
+        println!(
+            "{}: velocity alone: RMS {:.3} deg, settling {:?}",
+            est.name(),
+            v.rms_tilt_estimation_error_deg,
+            v.settling_time_s
+        );
+        assert_eq!(v.settling_time_s, None, "{}", est.name());
+        rms.push(format!("{:.1}", v.rms_tilt_estimation_error_deg));
+    }
+    assert_eq!(rms, ["3.3", "1.1"]);
 }
 
 /// The compensation is made in the heading frame and turned into the body's
@@ -216,5 +346,24 @@ fn station_keeping_is_not_worse() {
             est.name()
         );
         assert!(model.rms_tilt_estimation_error_deg > comp.rms_tilt_estimation_error_deg);
+        // README's station-keeping figures, compensated and not (pinned
+        // from bbr; the thesis gives no estimation error).
+        let (plain_deg, comp_deg) = match est {
+            EstimatorKind::Complementary => (0.266, 0.265),
+            _ => (0.109, 0.111),
+        };
+        let (p, c) = (
+            plain.rms_tilt_estimation_error_deg,
+            comp.rms_tilt_estimation_error_deg,
+        );
+        assert!((p - plain_deg).abs() < 0.0005, "{}: {p}", est.name());
+        assert!((c - comp_deg).abs() < 0.0005, "{}: {c}", est.name());
+        // README: the model alone amplifies the bias (0.418° / 0.128°).
+        let model_deg = match est {
+            EstimatorKind::Complementary => "0.418",
+            _ => "0.128",
+        };
+        let m = model.rms_tilt_estimation_error_deg;
+        assert_eq!(format!("{m:.3}"), model_deg, "{}", est.name());
     }
 }

@@ -418,9 +418,13 @@ fn sigkill_loses_at_most_the_last_second() {
     );
     assert!(!recovery.complete, "a killed writer leaves no footer");
     let recovered_t = recovery.last_t_ns.unwrap();
+    // README, "Logs": the flushes come every 0.9 s, so at most 0.9 s (and a
+    // tick) is lost; killed at 3.55 s, the 0.85 s since the flush at 2.7 s.
+    let lost_s = (last_t_ns - recovered_t) as f64 * 1e-9;
+    println!("lost {lost_s:.3} s");
     assert!(
-        recovered_t + 1_000_000_000 >= last_t_ns,
-        "lost more than 1 s: last push {last_t_ns} ns, last recovered {recovered_t} ns"
+        lost_s <= 0.9 + 0.005,
+        "lost more than 0.9 s: last push {last_t_ns} ns, last recovered {recovered_t} ns"
     );
     assert!(recovery.chunks >= 2);
     // The ticks are whole and contiguous from 0, and replay identically.

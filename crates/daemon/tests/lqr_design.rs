@@ -33,8 +33,9 @@ fn thesis_design_has_the_poles_of_eq_4_12_and_the_yaw_gains_of_sec_5_2() {
             .iter()
             .map(|q| (q - p).norm() / p.norm())
             .fold(f64::INFINITY, f64::min);
+        // README: within 0.04%.
         assert!(
-            nearest < 1e-3,
+            nearest < 4e-4,
             "pole {p}: nearest relative distance {nearest:e}"
         );
     }
@@ -72,7 +73,8 @@ fn attitude_design_reproduces_eq_5_2() {
             if v == 0.0 {
                 assert!(ours.abs() < 1e-9, "K[{i}][{j}] = {ours}");
             } else {
-                assert!(rel(ours, v) < 1e-3, "K[{i}][{j}] = {ours} vs {v}");
+                // README: within 0.02%.
+                assert!(rel(ours, v) < 2e-4, "K[{i}][{j}] = {ours} vs {v}");
             }
         }
     }

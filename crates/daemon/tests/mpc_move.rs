@@ -189,4 +189,80 @@ fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
     assert_eq!(counters.solve_failures, 0);
     assert_eq!(counters.fallback_ticks, 0);
     assert!(arrival_s < 4.2, "arrival {arrival_s} s");
+    // README, "The MPC" (pinned from bbr, seed 1: no independent reference
+    // for a noisy run): arrives in 3.91 s, the true tilt reaches 9.69°.
+    assert_eq!(format!("{arrival_s:.2}"), "3.91");
+    assert_eq!(format!("{:.2}", mpc.peak_tilt_deg), "9.69");
+}
+
+/// README, "The MPC": under the same noise clarabel's plans (planner
+/// thread, made in their tick on the simulated clock) arrive in 3.85 s,
+/// and the SISO cascade never settles: 9 cm off at the end, a wheel at
+/// its limit in 93.8% of the ticks (issue 14). Pinned from bbr, seed 1.
+#[test]
+fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
+    let mut config = Config::load_or_embedded(None).unwrap();
+    config.mpc.solver = bbr_core::mpc::MpcSolverKind::Clarabel;
+    config.mpc.planner = bbr_robot::mpc::MpcPlacement::Thread;
+    let clarabel = run_move_with(
+        &config,
+        ControllerKind::Mpc,
+        EstimatorKind::Complementary,
+        SensorProfile::thesis(),
+        "thesis",
+    );
+    let arrival_s = clarabel.summary.position_settling_time_s;
+    println!("clarabel under the thesis noise: arrival {arrival_s:?} s");
+    assert_eq!(
+        arrival_s.map(|t| format!("{t:.2}")).as_deref(),
+        Some("3.85")
+    );
+    let siso = run_move_with(
+        &Config::load_or_embedded(None).unwrap(),
+        ControllerKind::Siso,
+        EstimatorKind::Complementary,
+        SensorProfile::thesis(),
+        "thesis",
+    );
+    let error_m = siso.summary.position_error_m.unwrap();
+    println!(
+        "SISO under the thesis noise: settling {:?}, {error_m:.4} m off, saturated {:.4}",
+        siso.summary.position_settling_time_s, siso.summary.saturated_fraction
+    );
+    assert!(!siso.summary.fell);
+    assert_eq!(siso.summary.position_settling_time_s, None);
+    assert_eq!(format!("{:.0}", error_m * 100.0), "9");
+    assert_eq!(
+        format!("{:.1}", siso.summary.saturated_fraction * 100.0),
+        "93.8"
+    );
+}
+
+/// README, "The MPC": with a 2 s horizon (`horizon_steps = 100`) the move
+/// arrives at 3.91 s without noise, with bbr's solver and with clarabel
+/// alike: later than the 1 s horizon's 3.84 s (issue 18's "no later with a
+/// 2 s horizon" is not met). Pinned from bbr.
+#[test]
+fn a_two_second_horizon_arrives_at_3_91_s_with_either_solver() {
+    let mut arrivals = Vec::new();
+    for (solver, planner) in [
+        (
+            bbr_core::mpc::MpcSolverKind::Riccati,
+            bbr_robot::mpc::MpcPlacement::Tick,
+        ),
+        (
+            bbr_core::mpc::MpcSolverKind::Clarabel,
+            bbr_robot::mpc::MpcPlacement::Thread,
+        ),
+    ] {
+        let mut config = Config::load_or_embedded(None).unwrap();
+        config.mpc.horizon_steps = 100;
+        config.mpc.solver = solver;
+        config.mpc.planner = planner;
+        let r = run_move(&config, ControllerKind::Mpc);
+        let t = r.summary.position_settling_time_s.unwrap();
+        println!("{solver:?}, 2 s horizon: arrival {t:.3} s");
+        arrivals.push(format!("{t:.2}"));
+    }
+    assert_eq!(arrivals, ["3.91", "3.91"]);
 }

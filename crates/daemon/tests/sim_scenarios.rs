@@ -67,13 +67,14 @@ fn sim(s: &SimSetup, sc: &Scenario) -> Summary {
 fn inverse_step() {
     let sc = scenario(ScenarioKind::InverseStep, None);
     for (kin, lqr_expected, siso_expected) in [
-        (Kinematics::Thesis, 3.73, 1.135),
+        (Kinematics::Thesis, 3.735, 1.145),
         (Kinematics::Physical, 2.955, 0.845),
     ] {
         let lqr = sim(&setup(ControllerKind::Lqr, kin), &sc);
         let t = lqr.settling_time_s.unwrap();
         assert!((2.0..=4.0).contains(&t), "LQR {kin:?}: {t}");
-        assert!((t - lqr_expected).abs() < 0.05, "LQR {kin:?}: {t}");
+        // The settling instant is a tick's (5 ms): pinned to half a tick.
+        assert!((t - lqr_expected).abs() < 0.0025, "LQR {kin:?}: {t}");
         assert!(
             lqr.saturated_fraction > 0.0,
             "the 10 deg step saturates the motors"
@@ -85,7 +86,7 @@ fn inverse_step() {
         // high-frequency gain brings the body back in about a second.
         let siso = sim(&setup(ControllerKind::Siso, kin), &sc);
         let t = siso.settling_time_s.unwrap();
-        assert!((t - siso_expected).abs() < 0.05, "SISO {kin:?}: {t}");
+        assert!((t - siso_expected).abs() < 0.0025, "SISO {kin:?}: {t}");
         assert!(!siso.fell);
         assert!(siso.peak_torque_nm.iter().all(|&p| p <= 3.75 + 1e-12));
     }
@@ -112,7 +113,7 @@ fn move_to_3_1() {
     // E15, E27: pinned at bbr's 7.0 s, the thesis's about 5.2 s.
     let lqr = sim(&setup(ControllerKind::Lqr, Kinematics::Thesis), &sc);
     assert!(
-        (lqr.settling_time_s.unwrap() - 7.0).abs() < 0.2,
+        (lqr.settling_time_s.unwrap() - 7.0).abs() < 0.05,
         "{:?}",
         lqr.settling_time_s
     );

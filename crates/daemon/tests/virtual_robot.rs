@@ -236,6 +236,28 @@ fn the_loop_balances_the_virtual_robot_over_ptys() {
     assert_eq!(summary["serial"]["motor_link"]["dropped"], 0, "{summary}");
 }
 
+/// README's figures of the hardware-in-the-loop run, measured once on a
+/// release build: `cargo test --release -p bbr-daemon --test virtual_robot
+/// -- --ignored` (30 s in real time; the figures are printed, the bounds
+/// of CI's shorter run and no missed deadline asserted).
+#[test]
+#[ignore = "30 s in real time, for README's measured figures: run it on a release build"]
+fn thirty_seconds_in_a_release_build() {
+    let d = 30.0;
+    let (summary, report) = balance(&[], &[], d);
+    check_balanced(&summary, &report, d);
+    assert_eq!(summary["missed_ticks"], 0, "{summary}");
+    assert_eq!(summary["serial"]["imu_link"]["dropped"], 0, "{summary}");
+    println!(
+        "30 s: true tilt peak {:.2} deg (RMS {:.2} deg), {} missed deadlines, lateness p99 {} us, tick work p50 {} us",
+        f(&report, "peak_tilt_deg"),
+        f(&report, "rms_tilt_deg"),
+        summary["missed_ticks"],
+        summary["wake_latency_p99_us"],
+        summary["compute_p50_us"],
+    );
+}
+
 #[test]
 fn the_loop_balances_the_virtual_robot_on_odrives() {
     let d = (duration_s() / 3.0).max(5.0);

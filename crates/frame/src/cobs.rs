@@ -198,6 +198,26 @@ mod tests {
         }
     }
 
+    /// docs/protocol.md: a body of at most 253 bytes grows by exactly one
+    /// byte; at 254 non-zero bytes the block is full and a second code byte
+    /// follows.
+    #[test]
+    fn a_body_of_at_most_253_bytes_grows_by_exactly_one() {
+        let mut enc = [0u8; 704];
+        let mut full = [0u8; 254];
+        for (i, b) in full.iter_mut().enumerate() {
+            *b = (i % 255 + 1) as u8;
+        }
+        for len in 1..=253 {
+            let mut zeros = full;
+            zeros[len / 2] = 0;
+            for body in [&full[..len], &zeros[..len]] {
+                assert_eq!(encode(body, &mut enc).unwrap(), len + 1, "length {len}");
+            }
+        }
+        assert_eq!(encode(&full, &mut enc).unwrap(), 256);
+    }
+
     #[test]
     fn truncated_is_an_error() {
         let mut dec = [0u8; 8];

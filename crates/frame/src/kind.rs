@@ -85,6 +85,24 @@ mod tests {
         assert_eq!(MAX_WIRE_LEN, 53);
     }
 
+    /// docs/protocol.md, "Baud rate": the bytes on the wire per frame and
+    /// what they load at 200 Hz with 10 bits per byte (8N1).
+    #[test]
+    fn the_baud_rate_section_follows_from_the_frame_sizes() {
+        let wire_bytes = |kind: FrameKind| cobs::max_encoded_len(kind.body_len()) + 2;
+        assert_eq!(wire_bytes(FrameKind::ImuSample), 43);
+        assert_eq!(wire_bytes(FrameKind::MotorCommand), 27);
+        assert_eq!(wire_bytes(FrameKind::MotorFeedback), 53);
+        assert_eq!(wire_bytes(FrameKind::Heartbeat), 17);
+        let bit_s_at_200_hz = |kind: FrameKind| wire_bytes(kind) * 10 * 200;
+        assert_eq!(bit_s_at_200_hz(FrameKind::ImuSample), 86_000);
+        assert_eq!(bit_s_at_200_hz(FrameKind::MotorFeedback), 106_000);
+        // Load of a 115200-baud link, in per cent (rounded).
+        let percent_of_115200 = |bit_s: usize| (bit_s * 100 + 57_600) / 115_200;
+        assert_eq!(percent_of_115200(86_000), 75);
+        assert_eq!(percent_of_115200(106_000), 92);
+    }
+
     #[test]
     fn kind_bytes_round_trip() {
         for byte in 0..=255u8 {

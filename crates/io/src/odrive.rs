@@ -864,6 +864,30 @@ pub(crate) fn start(cfg: &OdriveConfig) -> Result<MotorLink, IoError> {
 mod tests {
     use super::*;
 
+    /// docs/protocol.md, "Bandwidth": the bytes of one axis's exchange in a
+    /// cycle (a torque command and a feedback request, then the reply the
+    /// ODrive gives, formatted as `odrive_peer` does) and what two axes on
+    /// one UART take at 115200 and 460800 baud (10 bits per byte).
+    #[test]
+    fn one_cycle_s_bytes_and_time_on_the_uart() {
+        let mut sent = CommandLine::new();
+        sent.push(format_args!("c {} {:.6}", 0, -0.5_f32), false)
+            .unwrap();
+        sent.push(format_args!("f {}", 0), false).unwrap();
+        assert_eq!(sent.as_bytes(), b"c 0 -0.500000\nf 0\n");
+        let reply = format!("{:.6} {:.6}\r\n", 12.345_678_f32, -1.234_567_f32);
+        let (tx, rx) = (sent.as_bytes().len(), reply.len());
+        assert_eq!((tx, rx), (18, 21));
+        let two_axes_ms = |baud: f64| 2.0 * (tx + rx) as f64 * 10.0 / baud * 1e3;
+        assert!(
+            (6.5..7.0).contains(&two_axes_ms(115_200.0)),
+            "{}",
+            two_axes_ms(115_200.0)
+        );
+        assert!(two_axes_ms(115_200.0) > 5.0, "too slow for 200 Hz");
+        assert!(two_axes_ms(460_800.0) < 2.0, "{}", two_axes_ms(460_800.0));
+    }
+
     #[test]
     fn checksum_of_the_documented_example() {
         // ODrive docs: "Example of a valid checksum: `r vbus_voltage *93`".

@@ -71,6 +71,12 @@ fn section_3_7_figures() {
         ]);
     }
     let [thesis, physical] = [got[0], got[1]];
+    // README: the nonlinear pitch reaches 20° at 1.78 s (thesis kinematics)
+    // and 1.19 s (physical).
+    for (kin, t_s) in [(Kinematics::Thesis, "1.78"), (Kinematics::Physical, "1.19")] {
+        let e = three_d(kin, free(), 2, 20f64.to_radians());
+        assert_eq!(format!("{:.2}", e.t_s), t_s, "{kin:?}");
+    }
     for (i, pinned) in PINNED_3D_THESIS.iter().enumerate() {
         assert_near("thesis kinematics", thesis[i], *pinned);
     }
@@ -81,7 +87,10 @@ fn section_3_7_figures() {
     // long after the fall, where the linear model has diverged.
     assert!(physical[1].is_nan(), "{}", physical[1]);
     let late = three_d(Kinematics::Physical, forced(), 1, 0.35);
-    assert!(late.t_s > 5.0 && late.error_percent > 1e6, "{late:?}");
+    assert!(
+        (late.t_s - 6.8).abs() < 0.05 && late.error_percent > 1e6,
+        "{late:?}"
+    );
     // The thesis's figures are the errors a little beyond the targets (an
     // ODE solver's output grid): these targets give them exactly.
     let thesis_model = BallBot::new(robot().model, Kinematics::Thesis);
@@ -203,20 +212,25 @@ const PINNED_2D_EQUIVALENT_DEG: [f64; 4] = [20.84, 89.81, 20.78, 90.27];
 /// "constant external torque of 0.01 Nm".
 #[test]
 fn section_3_7_forced_by_wheel_one_alone() {
+    let ex = Excitation::ForcedWheels {
+        tau_nm: [0.01, 0.0, 0.0],
+    };
     for kin in [Kinematics::Thesis, Kinematics::Physical] {
-        let ex = Excitation::ForcedWheels {
-            tau_nm: [0.01, 0.0, 0.0],
-        };
-        show(
-            &format!("{kin:?} wheel 1 psi_x 20 deg"),
-            &three_d(kin, ex, 2, 20f64.to_radians()),
-        );
-        show(
-            &format!("{kin:?} wheel 1 y_S 35 cm"),
-            &three_d(kin, ex, 1, 0.35),
-        );
+        let psi = three_d(kin, ex, 2, 20f64.to_radians());
+        let y = three_d(kin, ex, 1, 0.35);
+        show(&format!("{kin:?} wheel 1 psi_x 20 deg"), &psi);
+        show(&format!("{kin:?} wheel 1 y_S 35 cm"), &y);
+        if kin == Kinematics::Thesis {
+            // docs/thesis-errata.md, E25: neither is the thesis's 3.56% or
+            // 44.04% (pinned from bbr: the thesis gives no such figure).
+            assert_near("wheel 1, psi_x", psi.error_percent, PINNED_WHEEL_ONE[0]);
+            assert_near("wheel 1, y_S", y.error_percent, PINNED_WHEEL_ONE[1]);
+        }
     }
 }
+
+/// Thesis kinematics, wheel 1 alone at 0.01 N m: ψx at 20°, y_S at 35 cm.
+const PINNED_WHEEL_ONE: [f64; 2] = [5.23, 26.65];
 
 /// The pitch plane (y_S, ψx) of the 3D model with the body's centre of mass
 /// moving at v = (ẏ + l ψ̇ f(ψ), −l ψ̇ g(ψ)), formed by Lagrange's equations:

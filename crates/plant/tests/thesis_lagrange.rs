@@ -279,6 +279,9 @@ fn the_issue_state_has_the_lagrange_yaw_acceleration() {
     assert!((ours - reference).norm() < 1e-9 * reference.norm());
     assert!(ours[4] < 0.0);
     assert!(ours[4].abs() > 10.0 * 0.30, "{}", ours[4]);
+    // docs/thesis-errata.md, E24: -6.70 rad/s² (an independent reference,
+    // `Printed`, agrees to 1e-9 above).
+    assert!((ours[4] + 6.70).abs() < 0.005, "{}", ours[4]);
     // The Kane projection with the thesis's maps (bbr's `thesis` mode before
     // issue 15) is the same minus M⁻¹ (Lagrange − Kane): +0.30 rad/s².
     let kane = kane_with_thesis_maps(&model, &x);
@@ -288,6 +291,7 @@ fn the_issue_state_has_the_lagrange_yaw_acceleration() {
     // The physical model (Kane, = Lagrange-d'Alembert) at the same state.
     let phys = BallBot::new(p, Kinematics::Physical).accelerations(&x, &Torques::zeros());
     println!("physical q'' = {phys:?}");
+    assert!((phys[4] - 0.302).abs() < 0.0005, "{}", phys[4]);
     // The pair (ẋ_S, ψ̇z) differs in ψ̈x.
     let mut y = State::zeros();
     y[5] = 0.3;

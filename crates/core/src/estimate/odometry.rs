@@ -481,8 +481,9 @@ mod tests {
         let (err, naive, pos) = traj.run(&mut o, 0.005, 2000);
         assert!(pos.norm() > 0.2, "the ball moved: {pos}");
         assert!(err < 2e-5, "max error {err} m");
-        // Total angles turned by the current yaw: decimetres off.
-        assert!(naive > 0.1, "{naive}");
+        // Total angles turned by the current yaw: 1.3 m off after the 10 s
+        // (docs/thesis-errata.md, E18).
+        assert!((naive - 1.3).abs() < 0.05, "{naive}");
         eprintln!("odometry max error {err:e} m, Eq. 4.40 + Rz(ψz) on totals {naive} m");
     }
 

@@ -1,0 +1,196 @@
+//! README's tables that come from a run of `bbr sim`, made by the runs
+//! themselves (issue 21: a table copied by hand goes stale, a table made
+//! by a script and compared by a test cannot).
+//!
+//! Each table stands in README between the lines
+//! `<!-- table NAME: made by cargo run --example readme_tables -->` and
+//! `<!-- end table NAME -->`. `examples/readme_tables.rs` writes them into
+//! README; `tests/readme_tables.rs` fails when README's copy differs from
+//! a fresh run's. The runs are those of `bbr sim` (the library functions it
+//! calls, with the embedded default configuration) on the simulated
+//! clock, so the tables do not depend on the machine.
+
+use bbr_daemon::config::Config;
+use bbr_plant::Kinematics;
+use bbr_plant::sensors::profile::SensorProfile;
+use bbr_plant::torque::decoupling_matrix;
+use bbr_robot::assemble::LoopChoices;
+use bbr_robot::control_loop::ControllerKind;
+use bbr_robot::estimator::EstimatorKind;
+use bbr_sim::run::{SimSetup, run};
+use bbr_sim::scenario::{Scenario, ScenarioKind};
+use bbr_sim::summary::Summary;
+use nalgebra::Vector3;
+
+/// A table: its name in the markers and its markdown lines.
+pub struct Table {
+    pub name: &'static str,
+    pub markdown: String,
+}
+
+/// What one run gave.
+struct Run {
+    summary: Summary,
+    /// The largest true tilt \[deg\].
+    peak_tilt_deg: f64,
+    /// The largest wheel torque the controller asked for (M τ̃, before
+    /// the allocation's limit) \[N m\].
+    peak_demand_nm: f64,
+}
+
+fn sim(
+    config: &Config,
+    kind: ScenarioKind,
+    controller: ControllerKind,
+    kinematics: Kinematics,
+) -> Result<Run, String> {
+    let params = config.robot_params().map_err(|e| e.to_string())?.model;
+    let limits = config.reference.limits().map_err(|e| e.to_string())?;
+    let setup = SimSetup {
+        params,
+        kinematics,
+        lqr: config.lqr.clone(),
+        choices: LoopChoices {
+            controller,
+            estimator: EstimatorKind::Truth,
+            mpc: config.mpc.clone(),
+            ..LoopChoices::default()
+        },
+        profile: SensorProfile::off(),
+        noise_name: "off".into(),
+        seed: 1,
+        safety: bbr_robot::safety::SafetyLimits::default(),
+        reference: limits,
+    };
+    let scenario = Scenario::new(kind, None, None, None, &limits).map_err(|e| e.to_string())?;
+    let m = decoupling_matrix(params.alpha_rad, params.beta_rad);
+    let mut peak_demand_nm = 0.0f64;
+    let mut peak_tilt_rad = 0.0f64;
+    let summary = run(&setup, &scenario, |r| {
+        peak_demand_nm = peak_demand_nm.max((m * Vector3::from(r.tau_virtual_nm)).amax());
+        peak_tilt_rad = peak_tilt_rad.max(r.tilt_rad);
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(Run {
+        summary,
+        peak_tilt_deg: peak_tilt_rad.to_degrees(),
+        peak_demand_nm,
+    })
+}
+
+fn seconds(t: Option<f64>) -> String {
+    t.map_or("never".to_string(), |t| format!("{t:.2} s"))
+}
+
+/// The simulator's table: the inverse step and the move for both
+/// controllers on both kinematics (true state, no noise, 3.75 N m).
+fn simulator(config: &Config) -> Result<Table, String> {
+    let columns = [
+        (ControllerKind::Lqr, Kinematics::Thesis),
+        (ControllerKind::Lqr, Kinematics::Physical),
+        (ControllerKind::Siso, Kinematics::Thesis),
+        (ControllerKind::Siso, Kinematics::Physical),
+    ];
+    let mut step = Vec::new();
+    let mut moves = Vec::new();
+    for (c, k) in columns {
+        step.push(sim(config, ScenarioKind::InverseStep, c, k)?);
+        moves.push(sim(config, ScenarioKind::Move, c, k)?);
+    }
+    let row = |label: &str, thesis: &str, cells: Vec<String>| {
+        format!("| {label} | {thesis} | {} |", cells.join(" | "))
+    };
+    let lines = [
+        "| scenario | thesis | LQR, thesis kin. | LQR, physical | SISO, thesis kin. | SISO, physical |".to_string(),
+        "| --- | --- | --- | --- | --- | --- |".to_string(),
+        row(
+            "inverse step 10°: settling (0.5°)",
+            "LQR 3.5 s, SISO 2 s",
+            step.iter().map(|r| seconds(r.summary.settling_time_s)).collect(),
+        ),
+        row(
+            "move to (3, 1): settling (2.5%)",
+            "about 5.2 s",
+            moves.iter().map(|r| seconds(r.summary.settling_time_s)).collect(),
+        ),
+        row(
+            "move to (3, 1): peak tilt",
+            "-",
+            moves
+                .iter()
+                .map(|r| format!("{:.1}°", r.summary.peak_tilt_deg))
+                .collect(),
+        ),
+    ];
+    Ok(Table {
+        name: "simulator",
+        markdown: lines.join("\n"),
+    })
+}
+
+/// The move to (3, 1) on the physical model by the MPC, the LQR and the
+/// SISO cascade.
+fn mpc_move(config: &Config) -> Result<Table, String> {
+    let mut lines = vec![
+        "| controller | arrives (within 2.5% of the 3.16 m, for good) | peak tilt | peak wheel-torque demand |".to_string(),
+        "| --- | --- | --- | --- |".to_string(),
+    ];
+    for (label, c) in [
+        ("MPC", ControllerKind::Mpc),
+        ("LQR (with the reference feedforward)", ControllerKind::Lqr),
+        ("SISO", ControllerKind::Siso),
+    ] {
+        let r = sim(config, ScenarioKind::Move, c, Kinematics::Physical)?;
+        lines.push(format!(
+            "| {label} | {} | {:.2}° | {:.2} N m |",
+            seconds(r.summary.position_settling_time_s),
+            r.peak_tilt_deg,
+            r.peak_demand_nm
+        ));
+    }
+    Ok(Table {
+        name: "mpc-move",
+        markdown: lines.join("\n"),
+    })
+}
+
+/// Every generated table, from fresh runs.
+pub fn tables() -> Result<Vec<Table>, String> {
+    let config = Config::load_or_embedded(None).map_err(|e| e.to_string())?;
+    Ok(vec![simulator(&config)?, mpc_move(&config)?])
+}
+
+fn begin_marker(name: &str) -> String {
+    format!("<!-- table {name}: made by cargo run --example readme_tables -->")
+}
+
+fn end_marker(name: &str) -> String {
+    format!("<!-- end table {name} -->")
+}
+
+/// The table `name` as it stands in `readme` (between its markers).
+pub fn current<'a>(readme: &'a str, name: &str) -> Result<&'a str, String> {
+    let begin = begin_marker(name);
+    let end = end_marker(name);
+    let start = readme
+        .find(&begin)
+        .ok_or_else(|| format!("README has no line `{begin}`"))?
+        + begin.len();
+    let stop = readme[start..]
+        .find(&end)
+        .ok_or_else(|| format!("README has no line `{end}` after `{begin}`"))?
+        + start;
+    Ok(readme[start..stop].trim_matches('\n'))
+}
+
+/// `readme` with every table replaced by its fresh copy.
+pub fn splice(readme: &str, tables: &[Table]) -> Result<String, String> {
+    let mut out = readme.to_string();
+    for t in tables {
+        let old = current(&out, t.name)?;
+        let start = old.as_ptr() as usize - out.as_ptr() as usize;
+        let stop = start + old.len();
+        out.replace_range(start..stop, &t.markdown);
+    }
+    Ok(out)
+}
