@@ -83,6 +83,9 @@ pub enum AccelCompensation {
 /// filter's velocity feeds its tilt back).
 pub const BLEND_CORNER_HZ: f64 = 0.1;
 
+/// The complementary filter's γ (Eq. 5.1; the thesis's 0.99 at 200 Hz).
+pub const COMPLEMENTARY_GAMMA: f64 = 0.99;
+
 impl AccelCompensation {
     /// The name used on the command line.
     pub fn name(self) -> &'static str {
@@ -333,7 +336,7 @@ impl Estimator {
         let (attitude, ball) = match kind {
             EstimatorKind::Truth => (Attitude::Truth, None),
             EstimatorKind::Complementary => (
-                Attitude::Complementary(ComplementaryFilter::new(0.99, s.dt_s)?),
+                Attitude::Complementary(ComplementaryFilter::new(COMPLEMENTARY_GAMMA, s.dt_s)?),
                 None,
             ),
             EstimatorKind::Kalman => {

@@ -53,7 +53,16 @@ pub struct ControllerSection {
     pub allocation: AllocationKind,
     /// The QP allocation's yaw weight (default: the allocator's).
     pub yaw_weight: Option<f64>,
+    /// Ticks from the IMU sample to the torque reaching the wheels, as
+    /// `bbr design check` judges the implemented loops (default 1: the
+    /// torque of tick k acts from tick k + 1; at most
+    /// [`MAX_COMPUTATION_DELAY_TICKS`]).
+    pub computation_delay_ticks: u32,
 }
+
+/// The longest computation delay the design check accepts \[ticks\]
+/// (25 ms at 200 Hz: more than the SISO pitch loop's whole phase margin).
+pub const MAX_COMPUTATION_DELAY_TICKS: u32 = 5;
 
 impl Default for ControllerSection {
     fn default() -> Self {
@@ -66,6 +75,7 @@ impl Default for ControllerSection {
             lqr_feedforward: true,
             allocation: AllocationKind::Clip,
             yaw_weight: None,
+            computation_delay_ticks: 1,
         }
     }
 }
@@ -78,6 +88,13 @@ impl ControllerSection {
                 "controller.estimator",
                 "truth",
                 "the true state exists only in simulation: use complementary or kalman",
+            ));
+        }
+        if self.computation_delay_ticks > MAX_COMPUTATION_DELAY_TICKS {
+            return Err(invalid(
+                "controller.computation_delay_ticks",
+                self.computation_delay_ticks,
+                "must be at most 5 ticks",
             ));
         }
         if let Some(w) = self.yaw_weight {

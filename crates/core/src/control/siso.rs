@@ -98,6 +98,23 @@ impl SisoLaw {
     }
 }
 
+impl SisoLaw {
+    /// The pitch compensator as it runs (τx from ψx_ref − ψx).
+    pub fn pitch_block(&self) -> &DiscreteStateSpace<1> {
+        &self.pitch
+    }
+
+    /// The yaw compensator as it runs.
+    pub fn yaw_block(&self) -> &DiscreteStateSpace<1> {
+        &self.yaw
+    }
+
+    /// The y position controller as it runs (ψx_ref from y_ref − y_S).
+    pub fn position_y_block(&self) -> &DiscreteStateSpace<2> {
+        &self.position_y
+    }
+}
+
 impl ControlLaw for SisoLaw {
     /// Positions (x_S → ψy, y_S → ψx) outside, angles inside. The y plane
     /// mirrors the x plane: +ψx moves the ball towards +y as +ψy towards +x

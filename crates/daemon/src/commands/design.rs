@@ -4,6 +4,8 @@ use super::model::ModelArgs;
 use anyhow::Result;
 use bbr_core::siso::design::SisoSpec;
 use bbr_tools::design::check::{Report, check_lqr, check_siso};
+use bbr_tools::design::implemented::{GyroAverage, Implementation};
+use bbr_tools::design::implemented_check;
 use clap::{Args, Subcommand, ValueEnum};
 use std::process::ExitCode;
 
@@ -155,6 +157,36 @@ pub struct CheckArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Only the continuous loops, as the thesis judges them (default: the
+    /// loops as implemented beside them: the discrete controller at the
+    /// loop rate, the zero-order hold, `[controller]
+    /// computation_delay_ticks`, the gyro average and the FIR when enabled).
+    #[arg(long)]
+    continuous: bool,
+}
+
+/// How the configured loop runs, for the implemented loops' check: the
+/// loop rate, the delay, the thesis's IMU (gyro at 760 Hz, averaged over
+/// the tick when `average_gyro`), the FIR when `torque_filter`.
+fn implementation(config: &crate::config::Config) -> Result<Implementation> {
+    let imu = bbr_plant::sensors::profile::SensorProfile::thesis().imu;
+    let rate_hz = config.lqr.loop_rate_hz;
+    let gyro_average = (config.controller.average_gyro && imu.oversampling).then(|| GyroAverage {
+        raw_rate_hz: imu.raw_rate_hz,
+        samples: (imu.raw_rate_hz / rate_hz).round().max(1.0) as usize,
+    });
+    let torque_fir = if config.controller.torque_filter {
+        Some(bbr_core::filter::fir_design::thesis_torque_fir()?.to_vec())
+    } else {
+        None
+    };
+    Ok(Implementation {
+        dt_s: 1.0 / rate_hz,
+        delay_ticks: config.controller.computation_delay_ticks as usize,
+        gyro_average,
+        torque_fir,
+        gamma: bbr_robot::estimator::COMPLEMENTARY_GAMMA,
+    })
 }
 
 fn print_report(r: &Report) {
@@ -261,26 +293,32 @@ pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
         DesignCommand::Filter(args) => filter(args),
         DesignCommand::Check(args) => {
             let loaded = args.model.load()?;
+            let imp = implementation(&loaded.config)?;
             let mut reports = Vec::new();
             if args.controller != ControllerArg::Siso {
-                reports.push(
-                    check_lqr(
+                let mut r = check_lqr(
+                    &loaded.model,
+                    &loaded.config.lqr,
+                    loaded.config.motors.max_torque_nm,
+                )?
+                .0;
+                if !args.continuous {
+                    r.rows.extend(implemented_check::check_lqr(
                         &loaded.model,
                         &loaded.config.lqr,
-                        loaded.config.motors.max_torque_nm,
-                    )?
-                    .0,
-                );
+                        &imp,
+                    )?);
+                }
+                reports.push(r);
             }
             if args.controller != ControllerArg::Lqr {
-                reports.push(
-                    check_siso(
-                        &loaded.model,
-                        &SisoSpec::thesis(),
-                        loaded.config.motors.max_torque_nm,
-                    )?
-                    .0,
-                );
+                let spec = SisoSpec::thesis();
+                let mut r = check_siso(&loaded.model, &spec, loaded.config.motors.max_torque_nm)?.0;
+                if !args.continuous {
+                    r.rows
+                        .extend(implemented_check::check_siso(&loaded.model, &spec, &imp)?);
+                }
+                reports.push(r);
             }
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&reports)?);

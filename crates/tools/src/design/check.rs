@@ -66,7 +66,7 @@ pub struct Row {
 }
 
 impl Row {
-    fn new(requirement: u8, subject: &str, quantity: &str) -> Self {
+    pub(crate) fn new(requirement: u8, subject: &str, quantity: &str) -> Self {
         Self {
             requirement,
             subject: subject.into(),
@@ -79,7 +79,7 @@ impl Row {
         }
     }
 
-    fn value(mut self, v: Option<f64>, unit: &str) -> Self {
+    pub(crate) fn value(mut self, v: Option<f64>, unit: &str) -> Self {
         if v.is_some_and(f64::is_infinite) {
             self.note = "infinite".into();
         }
@@ -88,13 +88,19 @@ impl Row {
         self
     }
 
-    fn bound(mut self, bound: &str, pass: bool) -> Self {
+    pub(crate) fn bound(mut self, bound: &str, pass: bool) -> Self {
         self.bound = bound.into();
         self.pass = pass;
         self
     }
 
-    fn note(mut self, note: impl Into<String>) -> Self {
+    pub(crate) fn note(mut self, note: impl Into<String>) -> Self {
+        self.push_note(note);
+        self
+    }
+
+    /// Adds `note` to the row's notes.
+    pub(crate) fn push_note(&mut self, note: impl Into<String>) {
         let n = note.into();
         if !n.is_empty() {
             self.note = if self.note.is_empty() {
@@ -103,7 +109,6 @@ impl Row {
                 format!("{}; {n}", self.note)
             };
         }
-        self
     }
 }
 
@@ -146,6 +151,15 @@ pub enum CheckError {
     /// The SISO design failed.
     #[error(transparent)]
     Siso(#[from] bbr_core::siso::design::DesignError),
+    /// The SISO design could not be made the discrete law that runs.
+    #[error(transparent)]
+    Law(#[from] bbr_core::control::siso::SisoLawError),
+    /// An implemented loop could not be formed.
+    #[error(transparent)]
+    Implemented(#[from] super::implemented::ImplementedError),
+    /// The decoupling matrix has no inverse.
+    #[error("the wheel geometry's decoupling matrix is singular")]
+    Singular,
     /// A transfer-function operation failed.
     #[error(transparent)]
     Tf(#[from] bbr_core::lti::tf::TfError),
@@ -157,6 +171,56 @@ pub enum CheckError {
     StateSpace(#[from] bbr_core::lti::ss::StateSpaceError),
 }
 
+/// A loop's requirement-1 figures, continuous or implemented.
+pub(crate) struct MarginFigures<'a> {
+    /// Closed loop stable.
+    pub stable: bool,
+    /// What stability means for this loop, in words.
+    pub stable_bound: &'a str,
+    /// The gain margins, dB.
+    pub up_db: Option<f64>,
+    pub down_db: Option<f64>,
+    /// The smallest phase margin, degrees, and its crossover, Hz.
+    pub phase_margin_deg: f64,
+    pub crossover_hz: Option<f64>,
+    /// `1/max|S|`.
+    pub modulus_margin: f64,
+}
+
+/// Requirement 1's rows of one loop.
+pub(crate) fn margin_rows(subject: &str, f: &MarginFigures, req: &Requirements) -> Vec<Row> {
+    let gm_ok = |g: Option<f64>| g.is_some_and(|g| g >= req.min_gain_margin_db);
+    let mut rows = vec![
+        Row::new(1, subject, "closed loop stable")
+            .value(Some(if f.stable { 1.0 } else { 0.0 }), "bool")
+            .bound(f.stable_bound, f.stable),
+        Row::new(1, subject, "gain margin (gain increase)")
+            .value(f.up_db, "dB")
+            .bound(">= 6 dB", gm_ok(f.up_db)),
+        Row::new(1, subject, "gain margin (gain decrease)")
+            .value(f.down_db, "dB")
+            .bound(">= 6 dB", gm_ok(f.down_db)),
+        Row::new(1, subject, "phase margin")
+            .value(Some(f.phase_margin_deg), "deg")
+            .bound(">= 30 deg", f.phase_margin_deg >= req.min_phase_margin_deg)
+            .note(
+                f.crossover_hz
+                    .map_or(String::new(), |f| format!("crossover {f:.3} Hz")),
+            ),
+    ];
+    if req.min_modulus_margin > 0.0 {
+        rows.push(
+            Row::new(1, subject, "modulus margin 1/max|S|")
+                .value(Some(f.modulus_margin), "-")
+                .bound(
+                    ">= 0.5 (Sec. 4.4.4)",
+                    f.modulus_margin >= req.min_modulus_margin,
+                ),
+        );
+    }
+    rows
+}
+
 /// The frequency-domain rows (requirements 1-3) of one loop gain.
 fn loop_rows(
     subject: &str,
@@ -166,38 +230,19 @@ fn loop_rows(
 ) -> Result<Vec<Row>, CheckError> {
     let rep = analyze_loop(l, req)?;
     let m = &rep.margins;
-    let up = m.upward_gain_margin.map(|g| g.db);
-    let down = m.downward_gain_margin.map(|g| g.db);
-    let gm_ok = |g: Option<f64>| g.is_some_and(|g| g >= req.min_gain_margin_db);
-    let stable = m.closed_loop_stable;
-    let mut rows = vec![
-        Row::new(1, subject, "closed loop stable")
-            .value(Some(if stable { 1.0 } else { 0.0 }), "bool")
-            .bound("all poles in the left half plane", stable),
-        Row::new(1, subject, "gain margin (gain increase)")
-            .value(up, "dB")
-            .bound(">= 6 dB", gm_ok(up)),
-        Row::new(1, subject, "gain margin (gain decrease)")
-            .value(down, "dB")
-            .bound(">= 6 dB", gm_ok(down)),
-        Row::new(1, subject, "phase margin")
-            .value(Some(m.phase_margin_deg), "deg")
-            .bound(">= 30 deg", m.phase_margin_deg >= req.min_phase_margin_deg)
-            .note(
-                m.crossover_hz()
-                    .map_or(String::new(), |f| format!("crossover {f:.3} Hz")),
-            ),
-    ];
-    if req.min_modulus_margin > 0.0 {
-        rows.push(
-            Row::new(1, subject, "modulus margin 1/max|S|")
-                .value(Some(m.modulus_margin), "-")
-                .bound(
-                    ">= 0.5 (Sec. 4.4.4)",
-                    m.modulus_margin >= req.min_modulus_margin,
-                ),
-        );
-    }
+    let mut rows = margin_rows(
+        subject,
+        &MarginFigures {
+            stable: m.closed_loop_stable,
+            stable_bound: "all poles in the left half plane",
+            up_db: m.upward_gain_margin.map(|g| g.db),
+            down_db: m.downward_gain_margin.map(|g| g.db),
+            phase_margin_deg: m.phase_margin_deg,
+            crossover_hz: m.crossover_hz(),
+            modulus_margin: m.modulus_margin,
+        },
+        req,
+    );
     if bands {
         let s = rep.sensitivity_in_band.db();
         let t = rep.complementary_above_band.db();

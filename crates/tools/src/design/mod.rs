@@ -6,5 +6,7 @@ pub mod bode_plot;
 pub mod check;
 pub mod gains_check;
 pub mod gains_file;
+pub mod implemented;
+pub mod implemented_check;
 pub mod linear_sim;
 pub mod plane;
