@@ -64,8 +64,8 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
     // Pinned figures (README; with the accelerometer compensated for the
     // IMU's acceleration, the default: 0.266 and 0.109 without).
     assert!((cf - 0.265).abs() < 0.0005, "{cf}");
-    assert!((kf - 0.111).abs() < 0.0005, "{kf}");
-    assert_eq!(format!("{:.0}", (1.0 - kf / cf) * 100.0), "58", "58% lower");
+    assert!((kf - 0.117).abs() < 0.0005, "{kf}");
+    assert_eq!(format!("{:.0}", (1.0 - kf / cf) * 100.0), "56", "56% lower");
 }
 
 /// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
@@ -170,4 +170,36 @@ fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
         db(p_fil)
     );
     assert!(!fell_fil, "the robot balances with averaging and the FIR");
+}
+
+/// Issue 14: an estimator must not diverge because the controller
+/// saturates. The SISO cascade's leads ask for far more than the motors'
+/// 3.75 N m under the thesis's noise; the ball filter used to predict with
+/// the commanded torque, put the accelerations that did not happen into its
+/// tilt offset, and dragged the tilt estimate away: the robot fell at
+/// 0.30 s with a 30° estimation error. With the torque that reached the
+/// wheels it holds station (seed 1: 1.24° peak tilt, 14% of the ticks
+/// saturated, 0.30° RMS estimation error; the bounds are the fall's
+/// opposite, not pins).
+#[test]
+fn the_kalman_filter_does_not_diverge_when_the_siso_cascade_saturates() {
+    let sc = scenario(ScenarioKind::Station, 15.0, None);
+    let choices = LoopChoices {
+        controller: bbr_robot::control_loop::ControllerKind::Siso,
+        estimator: EstimatorKind::Kalman,
+        ..LoopChoices::default()
+    };
+    let s = run(&setup(choices, SensorProfile::thesis()), &sc, |_| {}).unwrap();
+    println!(
+        "SISO + Kalman, station 15 s, thesis noise: fell {}, peak tilt {:.2} deg, saturated {:.3}, RMS estimation error {:.3} deg",
+        s.fell, s.peak_tilt_deg, s.saturated_fraction, s.rms_tilt_estimation_error_deg
+    );
+    assert!(!s.fell);
+    assert!(s.saturated_fraction > 0.0, "the test needs saturation");
+    assert!(
+        s.rms_tilt_estimation_error_deg < 0.5,
+        "{}",
+        s.rms_tilt_estimation_error_deg
+    );
+    assert!(s.peak_tilt_deg < 2.0, "{}", s.peak_tilt_deg);
 }

@@ -60,31 +60,32 @@ fn shown(v: Option<f64>, decimals: usize) -> String {
 
 /// README's in-motion figures of one run, per estimator (complementary,
 /// Kalman): settling [s], peak tilt [°], RMS tilt estimation error [°].
-struct Shown {
-    settling: [&'static str; 2],
-    peak: [&'static str; 2],
-    rms: [&'static str; 2],
+struct Shown<S = &'static str> {
+    settling: [S; 2],
+    peak: [S; 2],
+    rms: [S; 2],
 }
 
-/// `decimals`: of the peak tilt and of the RMS error.
+/// `decimals`: of the peak tilt and of the RMS error. Fails naming every
+/// figure that differs, with what the runs show.
 fn assert_shown(what: &str, runs: &[Summary; 2], want: &Shown, decimals: [usize; 2]) {
-    for (i, s) in runs.iter().enumerate() {
-        assert_eq!(
-            shown(s.settling_time_s, 2),
-            want.settling[i],
-            "{what} {i}: settling"
-        );
-        assert_eq!(
-            shown(Some(s.peak_tilt_deg), decimals[0]),
-            want.peak[i],
-            "{what} {i}: peak"
-        );
-        assert_eq!(
-            shown(Some(s.rms_tilt_estimation_error_deg), decimals[1]),
-            want.rms[i],
-            "{what} {i}: RMS"
-        );
-    }
+    let got = Shown {
+        settling: [0, 1].map(|i| shown(runs[i].settling_time_s, 2)),
+        peak: [0, 1].map(|i| shown(Some(runs[i].peak_tilt_deg), decimals[0])),
+        rms: [0, 1].map(|i| shown(Some(runs[i].rms_tilt_estimation_error_deg), decimals[1])),
+    };
+    assert!(
+        got.settling == want.settling.map(String::from)
+            && got.peak == want.peak.map(String::from)
+            && got.rms == want.rms.map(String::from),
+        "{what}: the runs show settling {:?}, peak {:?}, RMS {:?}; pinned {:?}, {:?}, {:?}",
+        got.settling,
+        got.peak,
+        got.rms,
+        want.settling,
+        want.peak,
+        want.rms
+    );
 }
 
 #[test]
@@ -97,7 +98,7 @@ fn the_default_compensation_is_the_blend() {
 
 /// The move (0, 0) → (0.5, 0.2) with ideal sensors: uncompensated, the
 /// estimators lean by the IMU's acceleration (2.85° RMS complementary,
-/// 2.06° Kalman); compensated, the error is below a tenth of that and the
+/// 2.14° Kalman); compensated, the error is below a tenth of that and the
 /// move settles like the truth estimator's.
 #[test]
 fn compensation_cuts_the_tilt_error_during_a_move() {
@@ -157,7 +158,7 @@ fn compensation_cuts_the_tilt_error_during_a_move() {
         // bbr: the thesis has no move with ideal sensors).
         let (plain_deg, comp_deg) = match est {
             EstimatorKind::Complementary => (2.85, 0.036),
-            _ => (2.06, 0.041),
+            _ => (2.14, 0.041),
         };
         let (p, c) = (
             plain.rms_tilt_estimation_error_deg,
@@ -183,13 +184,13 @@ fn compensation_cuts_the_tilt_error_during_a_move() {
     // (pinned from bbr: the thesis has no such move).
     let two = |v: Vec<Summary>| <[Summary; 2]>::try_from(v).expect("two estimators");
     let before = Shown {
-        settling: ["never", "9.65"],
+        settling: ["never", "9.83"],
         peak: ["17.9", "17.1"],
-        rms: ["2.85", "2.06"],
+        rms: ["2.85", "2.14"],
     };
     assert_shown("uncompensated", &two(plains), &before, [1, 2]);
     let after = Shown {
-        settling: ["4.38", "4.55"],
+        settling: ["4.38", "4.59"],
         peak: ["10.5", "10.4"],
         rms: ["0.036", "0.041"],
     };
@@ -250,15 +251,15 @@ fn the_move_to_3_1_with_thesis_noise_settles_with_the_truths_peak_tilt() {
     // (pinned from bbr; seed 1).
     let two = |v: Vec<Summary>| <[Summary; 2]>::try_from(v).expect("two estimators");
     let before = Shown {
-        settling: ["13.95", "7.27"],
+        settling: ["13.95", "7.26"],
         peak: ["12.6", "12.2"],
-        rms: ["2.52", "2.54"],
+        rms: ["2.52", "2.53"],
     };
     assert_shown("uncompensated", &two(plains), &before, [1, 2]);
     let after = Shown {
-        settling: ["4.62", "4.61"],
-        peak: ["8.74", "8.53"],
-        rms: ["0.28", "0.23"],
+        settling: ["4.62", "4.63"],
+        peak: ["8.74", "8.50"],
+        rms: ["0.28", "0.21"],
     };
     assert_shown("compensated", &two(comps), &after, [2, 2]);
     assert_eq!(shown(truth.settling_time_s, 2), "6.00");
@@ -321,10 +322,12 @@ fn the_compensation_follows_the_heading() {
     assert!(plain.rms_tilt_estimation_error_deg > 1.5);
 }
 
-/// Station keeping with the `thesis` noise is not worse with the
-/// compensation (the blend's low-pass takes the slow acceleration from the
-/// ball's velocity, so the accelerometer's bias is not amplified); the model
-/// alone amplifies it.
+/// Station keeping with the `thesis` noise: the complementary filter is
+/// not worse with the compensation (the blend's low-pass takes the slow
+/// acceleration from the ball's velocity, so the accelerometer's bias is
+/// not amplified); the Kalman filters lose up to a tenth (7% with seed 1,
+/// 5-12% over seeds 1-6 since the ball filter predicts with the torque
+/// that reached the wheels); the model alone amplifies the bias for both.
 #[test]
 fn station_keeping_is_not_worse() {
     for est in ESTIMATORS {
@@ -340,28 +343,31 @@ fn station_keeping_is_not_worse() {
             model.rms_tilt_estimation_error_deg
         );
         assert!(!comp.fell);
+        let allowed = match est {
+            EstimatorKind::Complementary => 1.05,
+            _ => 1.10,
+        };
         assert!(
-            comp.rms_tilt_estimation_error_deg < plain.rms_tilt_estimation_error_deg * 1.05,
+            comp.rms_tilt_estimation_error_deg < plain.rms_tilt_estimation_error_deg * allowed,
             "{}",
             est.name()
         );
         assert!(model.rms_tilt_estimation_error_deg > comp.rms_tilt_estimation_error_deg);
-        // README's station-keeping figures, compensated and not (pinned
-        // from bbr; the thesis gives no estimation error).
-        let (plain_deg, comp_deg) = match est {
-            EstimatorKind::Complementary => (0.266, 0.265),
-            _ => (0.109, 0.111),
+        // README's station-keeping figures, uncompensated and compensated
+        // (pinned from bbr; the thesis gives no estimation error).
+        let want = match est {
+            EstimatorKind::Complementary => ["0.266", "0.265"],
+            _ => ["0.109", "0.117"],
         };
-        let (p, c) = (
-            plain.rms_tilt_estimation_error_deg,
-            comp.rms_tilt_estimation_error_deg,
-        );
-        assert!((p - plain_deg).abs() < 0.0005, "{}: {p}", est.name());
-        assert!((c - comp_deg).abs() < 0.0005, "{}: {c}", est.name());
-        // README: the model alone amplifies the bias (0.418° / 0.128°).
+        let got = [
+            format!("{:.3}", plain.rms_tilt_estimation_error_deg),
+            format!("{:.3}", comp.rms_tilt_estimation_error_deg),
+        ];
+        assert_eq!(got, want, "{}", est.name());
+        // README: the model alone amplifies the bias (0.418° / 0.133°).
         let model_deg = match est {
             EstimatorKind::Complementary => "0.418",
-            _ => "0.128",
+            _ => "0.133",
         };
         let m = model.rms_tilt_estimation_error_deg;
         assert_eq!(format!("{m:.3}"), model_deg, "{}", est.name());

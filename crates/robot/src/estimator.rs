@@ -387,8 +387,8 @@ impl Estimator {
     /// the last tick allocated (after the motors' limit) \[N m\]: the
     /// accelerometer's compensation takes the IMU's acceleration from the
     /// virtual torques that reached the wheels, M⁻¹·`wheel_nm` (a saturated
-    /// command would predict accelerations that do not happen), while the
-    /// ball filter keeps `tau_virtual_nm`.
+    /// command would predict accelerations that do not happen), and so
+    /// does the ball filter's prediction.
     pub fn update_with_wheel_torques(
         &mut self,
         frame: &SensorFrame,
@@ -466,7 +466,12 @@ impl Estimator {
                     (Vector2::new(t[0], t[1]), Vector2::new(t[5], t[6]))
                 }
                 (_, Some(kf), _) => {
-                    let b = kf.step(&psi, tau_virtual_nm, Some(&odo.position_m));
+                    // The torque that reached the wheels: a saturated
+                    // command predicts accelerations that do not happen,
+                    // and the filter would put the difference into its
+                    // tilt offset and drag the tilt away (issue 14: SISO
+                    // with the Kalman filter fell in 0.3 s).
+                    let b = kf.step(&psi, &tau_applied_nm, Some(&odo.position_m));
                     // The tilt offset the ball reveals (an accelerometer bias).
                     psi[0] -= b.tilt_offset_rad[0];
                     psi[1] -= b.tilt_offset_rad[1];
