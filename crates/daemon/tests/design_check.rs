@@ -175,6 +175,7 @@ fn bode_writes_svg_and_csv_and_refuses_an_lqr_position_loop() {
             "pitch",
             "--kinematics",
             "thesis",
+            "--continuous",
             "--csv",
             "-",
             "--svg",

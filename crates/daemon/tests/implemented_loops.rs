@@ -232,7 +232,7 @@ fn with_the_torque_fir_the_siso_pitch_loop_is_unstable_and_the_lqr_s_margin_shor
         siso.spectral_radius
     );
     assert!(!siso.closed_loop_stable);
-    let lqr = find("LQR, loop at the pitch input").margins();
+    let lqr = find("LQR pitch input").margins();
     assert!(lqr.closed_loop_stable);
     assert_eq!(format!("{:.1}", lqr.phase_margin_deg), "27.5");
     assert!(lqr.phase_margin_deg < 30.0);
@@ -289,11 +289,11 @@ fn design_check(args: &[&str]) -> String {
 fn design_check_prints_the_implemented_margins_beside_the_continuous_ones() {
     let text = design_check(&[]);
     for subject in [
-        "LQR, loop at the pitch input, as implemented",
-        "LQR, loop at the yaw input, as implemented",
-        "SISO pitch loop, as implemented",
-        "SISO yaw loop, as implemented",
-        "SISO position loop, as implemented",
+        "LQR pitch input, implemented",
+        "LQR yaw input, implemented",
+        "SISO pitch loop, implemented",
+        "SISO yaw loop, implemented",
+        "SISO position loop, implemented",
     ] {
         assert!(
             text.lines()
@@ -304,7 +304,7 @@ fn design_check_prints_the_implemented_margins_beside_the_continuous_ones() {
     assert!(text.contains("200 Hz, 1 tick delay, gyro mean of 4 at 760 Hz, γ 0.99, no FIR"));
     assert!(text.contains("R1 LQR, loop at the pitch input     phase margin"));
     let thesis = design_check(&["--continuous"]);
-    assert!(!thesis.contains("as implemented"), "{thesis}");
+    assert!(!thesis.contains("implemented"), "{thesis}");
     assert!(thesis.contains("SISO pitch loop"));
 }
 
@@ -331,7 +331,7 @@ fn readme_s_figures_of_the_loops_as_they_run() {
             .1
             .margins()
     };
-    let lqr = find("LQR, loop at the pitch input");
+    let lqr = find("LQR pitch input");
     let siso = find("SISO pitch loop");
     let shown = |m: &bbr_tools::design::implemented::DiscreteMargins, f: usize| {
         [
@@ -363,4 +363,57 @@ fn readme_s_figures_of_the_loops_as_they_run() {
     assert_eq!(lqr_pm, "85.1");
     assert!(lqr_note.contains("crossover 10.2"), "{lqr_note}");
     assert_eq!(pm(&siso_c, "SISO pitch loop").0, "61.2");
+}
+
+/// `bbr design bode` draws the loop as implemented by default (to the
+/// Nyquist frequency, its 0 dB crossing at the check's crossover) and the
+/// thesis's continuous loop with `--continuous`.
+#[test]
+fn design_bode_draws_the_implemented_loop_to_nyquist() {
+    let csv = |extra: &[&str]| {
+        let out = Command::new(BBR)
+            .args([
+                "design",
+                "bode",
+                "--loop",
+                "pitch",
+                "--controller",
+                "lqr",
+                "--csv",
+                "-",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+                (c[0], c[1])
+            })
+            .collect::<Vec<_>>()
+    };
+    let crossing = |rows: &[(f64, f64)]| {
+        rows.windows(2)
+            .find(|w| w[0].1 > 0.0 && w[1].1 <= 0.0)
+            .map(|w| w[1].0)
+            .unwrap()
+    };
+    let implemented = csv(&[]);
+    let last = implemented.last().unwrap().0;
+    assert!((last / 100.0 - 1.0).abs() < 2e-3, "ends at {last} Hz");
+    let f = crossing(&implemented);
+    assert!((f - 8.863).abs() < 0.1, "0 dB at {f} Hz");
+    let continuous = crossing(&csv(&["--continuous"]));
+    assert!(
+        (continuous - 10.203).abs() < 0.15,
+        "0 dB at {continuous} Hz"
+    );
 }

@@ -133,6 +133,11 @@ pub struct BodeArgs {
     /// Write the numbers here (CSV, - for standard output).
     #[arg(long)]
     csv: Option<String>,
+    /// The continuous loop, as the thesis draws it (default: the loop as
+    /// implemented, as `bbr design check` judges it: discrete, delayed,
+    /// filtered, to the Nyquist frequency).
+    #[arg(long)]
+    continuous: bool,
 }
 
 /// The controller on the command line.
@@ -227,7 +232,9 @@ fn print_report(r: &Report) {
 }
 
 fn bode(args: &BodeArgs) -> Result<ExitCode> {
-    use bbr_tools::design::bode_plot::{BodeMarkers, bode_rows, to_csv, write_svg};
+    use bbr_tools::design::bode_plot::{
+        BodeMarkers, bode_rows, discrete_bode_rows, to_csv, write_svg,
+    };
     use bbr_tools::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
     let loaded = args.model.load()?;
     let which = match args.loop_name {
@@ -235,18 +242,55 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         LoopArg::Yaw => LoopName::Yaw,
         LoopArg::Position => LoopName::Position,
     };
-    let l = match args.controller {
-        OneControllerArg::Lqr => lqr_loop(&loaded.model, &loaded.config.lqr, which)?.ok_or_else(|| {
-            anyhow::anyhow!(
-                "the LQR has no separate position loop: its pitch-input loop (--loop pitch) includes the position feedback"
-            )
-        })?,
-        OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
+    if args.controller == OneControllerArg::Lqr && which == LoopName::Position {
+        anyhow::bail!(
+            "the LQR has no separate position loop: its pitch-input loop (--loop pitch) includes the position feedback"
+        );
+    }
+    let (rows, markers, m) = if args.continuous {
+        let l = match args.controller {
+            OneControllerArg::Lqr => lqr_loop(&loaded.model, &loaded.config.lqr, which)?
+                .ok_or_else(|| anyhow::anyhow!("no such LQR loop"))?,
+            OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
+        };
+        // The loop is sampled at the loop rate: its Nyquist frequency ends the plot.
+        let nyquist_hz = loaded.config.lqr.loop_rate_hz / 2.0;
+        let m = loop_margins(&l)?;
+        (
+            bode_rows(&l, nyquist_hz),
+            BodeMarkers::of(&m),
+            Summary::of(&m),
+        )
+    } else {
+        let imp = implementation(&loaded.config)?;
+        let loops: Vec<(String, bbr_tools::design::implemented::DiscreteLoop)> =
+            match args.controller {
+                OneControllerArg::Lqr => {
+                    implemented_check::lqr_loops(&loaded.model, &loaded.config.lqr, &imp)?
+                }
+                OneControllerArg::Siso => {
+                    implemented_check::siso_loops(&loaded.model, &SisoSpec::thesis(), &imp)?
+                        .into_iter()
+                        .map(|(s, l, _)| (s, l))
+                        .collect()
+                }
+            };
+        let key = match which {
+            LoopName::Pitch => "pitch",
+            LoopName::Yaw => "yaw",
+            LoopName::Position => "position",
+        };
+        let (_, l) = loops
+            .into_iter()
+            .find(|(s, _)| s.contains(key))
+            .ok_or_else(|| anyhow::anyhow!("no implemented {key} loop"))?;
+        let m = l.margins();
+        (
+            discrete_bode_rows(&l),
+            BodeMarkers::of_discrete(&m),
+            Summary::of_discrete(&m, &imp),
+        )
     };
-    // The loop is sampled at the loop rate: its Nyquist frequency ends the plot.
-    let nyquist_hz = loaded.config.lqr.loop_rate_hz / 2.0;
-    let rows = bode_rows(&l, nyquist_hz);
-    let m = loop_margins(&l)?;
     let title = format!(
         "{:?} loop, {:?} controller, {} kinematics",
         args.loop_name,
@@ -254,7 +298,7 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         loaded.model.kinematics().name()
     );
     if let Some(svg) = &args.svg {
-        write_svg(&rows, &title, Some(&BodeMarkers::of(&m)), svg)?;
+        write_svg(&rows, &title, Some(&markers), svg)?;
     }
     match args.csv.as_deref() {
         Some("-") => print!("{}", to_csv(&rows)),
@@ -263,27 +307,77 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
         None => {}
     }
     if args.csv.as_deref() != Some("-") {
+        println!("{title}");
+        for line in &m.lines {
+            println!("  {line}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// What `bbr design bode` prints of a loop's margins.
+struct Summary {
+    lines: Vec<String>,
+}
+
+impl Summary {
+    fn of(m: &bbr_core::lti::freq::Margins) -> Self {
         let gm = |g: Option<bbr_core::lti::freq::GainMargin>| {
             g.map_or("undefined (closed loop unstable)".to_string(), |g| {
                 format!("{:.2} dB", g.db)
             })
         };
-        println!("{title}");
-        println!("  closed loop stable: {}", m.closed_loop_stable);
-        println!(
-            "  crossover: {}",
-            m.crossover_hz()
-                .map_or("none".into(), |f| format!("{f:.3} Hz"))
-        );
-        println!("  phase margin: {:.2} deg", m.phase_margin_deg);
-        println!(
-            "  gain margin: up {}, down {}",
-            gm(m.upward_gain_margin),
-            gm(m.downward_gain_margin)
-        );
-        println!("  modulus margin: {:.3}", m.modulus_margin);
+        Self {
+            lines: vec![
+                "continuous loop (the thesis's)".to_string(),
+                format!("closed loop stable: {}", m.closed_loop_stable),
+                format!(
+                    "crossover: {}",
+                    m.crossover_hz()
+                        .map_or("none".into(), |f| format!("{f:.3} Hz"))
+                ),
+                format!("phase margin: {:.2} deg", m.phase_margin_deg),
+                format!(
+                    "gain margin: up {}, down {}",
+                    gm(m.upward_gain_margin),
+                    gm(m.downward_gain_margin)
+                ),
+                format!("modulus margin: {:.3}", m.modulus_margin),
+            ],
+        }
     }
-    Ok(ExitCode::SUCCESS)
+
+    fn of_discrete(
+        m: &bbr_tools::design::implemented::DiscreteMargins,
+        imp: &Implementation,
+    ) -> Self {
+        let gm = |g: Option<f64>| {
+            g.map_or("undefined (closed loop unstable)".to_string(), |g| {
+                format!("{g:.2} dB")
+            })
+        };
+        Self {
+            lines: vec![
+                format!("as implemented: {}", imp.describe()),
+                format!(
+                    "closed loop stable: {} (largest |z| {:.4})",
+                    m.closed_loop_stable, m.spectral_radius
+                ),
+                format!(
+                    "crossover: {}",
+                    m.crossover_hz
+                        .map_or("none".into(), |f| format!("{f:.3} Hz"))
+                ),
+                format!("phase margin: {:.2} deg", m.phase_margin_deg),
+                format!(
+                    "gain margin: up {}, down {}",
+                    gm(m.gain_increase_db()),
+                    gm(m.gain_decrease_db())
+                ),
+                format!("modulus margin: {:.3}", m.modulus_margin),
+            ],
+        }
+    }
 }
 
 /// Runs `bbr design ...`.

@@ -1,5 +1,6 @@
 //! The Bode plot of a loop gain as an SVG picture and as CSV numbers.
 
+use super::implemented::{DiscreteLoop, DiscreteMargins};
 use crate::plot::{PlotError, register_font};
 use bbr_core::TransferFunction;
 use bbr_core::lti::freq::{FrequencyGrid, GainMargin, Margins, bode};
@@ -47,6 +48,36 @@ pub fn bode_rows(l: &TransferFunction, f_max_hz: f64) -> Vec<BodeRow> {
 /// (three decades).
 const MIN_DECADES_SHOWN: f64 = 1e-3;
 
+/// An implemented (discrete) loop's response from four decades below its
+/// Nyquist frequency to 0.1% below it (at Nyquist itself a Tustin block's
+/// zeros at z = −1 send |L| to 0), the phase unwrapped from the lowest
+/// frequency up.
+pub fn discrete_bode_rows(l: &DiscreteLoop) -> Vec<BodeRow> {
+    const POINTS: usize = 800;
+    let top = l.nyquist_hz() * 0.999;
+    let (lo, hi) = ((top * 1e-4).ln(), top.ln());
+    let mut rows: Vec<BodeRow> = Vec::with_capacity(POINTS);
+    let mut last_deg: Option<f64> = None;
+    for i in 0..POINTS {
+        let f = (lo + (hi - lo) * i as f64 / (POINTS - 1) as f64).exp();
+        let v = l.response(f);
+        let mut deg = v.arg().to_degrees();
+        if let Some(prev) = last_deg {
+            deg += 360.0 * ((prev - deg) / 360.0).round();
+        }
+        last_deg = Some(deg);
+        let row = BodeRow {
+            frequency_hz: f,
+            magnitude_db: 20.0 * v.norm().log10(),
+            phase_deg: deg,
+        };
+        if row.magnitude_db.is_finite() && row.phase_deg.is_finite() {
+            rows.push(row);
+        }
+    }
+    rows
+}
+
 /// What a loop's Bode plot marks: the gain crossover with its phase margin,
 /// and the phase crossovers with the gain margins.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -73,6 +104,19 @@ impl BodeMarkers {
             phase_margin_deg: m.phase_margin_deg,
             upward_gain_margin: at(m.upward_gain_margin),
             downward_gain_margin: at(m.downward_gain_margin),
+        }
+    }
+
+    /// The markers of an implemented loop's margins (finite ones only).
+    pub fn of_discrete(m: &DiscreteMargins) -> Self {
+        let at = |f: Option<f64>, db: Option<f64>| {
+            f.zip(db).filter(|(f, db)| f.is_finite() && db.is_finite())
+        };
+        Self {
+            crossover_hz: m.crossover_hz.filter(|f| f.is_finite()),
+            phase_margin_deg: m.phase_margin_deg,
+            upward_gain_margin: at(m.gain_increase_hz, m.gain_increase_db()),
+            downward_gain_margin: at(m.gain_decrease_hz, m.gain_decrease_db()),
         }
     }
 

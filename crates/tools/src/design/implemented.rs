@@ -26,7 +26,8 @@
 //! closed loop's stability from the eigenvalues of `A + g B C`. What is not
 //! modelled: the Kalman filter's dynamics (the loops are those of the
 //! complementary estimator), the accelerometer's own acceleration (taken
-//! as compensated), noise and saturation.
+//! as compensated), the motor driver's current-loop lag (0.5 ms in the
+//! simulator's `thesis` profile: 2° at 11 Hz), noise and saturation.
 
 use bbr_core::lti::discretize::zoh;
 use bbr_core::lti::ss::DiscreteStateSpace;
@@ -525,6 +526,8 @@ pub struct DiscreteMargins {
     pub gain_decrease: Option<f64>,
     /// The phase crossover of the upward gain margin \[Hz\].
     pub gain_increase_hz: Option<f64>,
+    /// The phase crossover of the downward gain margin \[Hz\].
+    pub gain_decrease_hz: Option<f64>,
     /// `1 / max |1 + L|` over the frequencies up to Nyquist.
     pub modulus_margin: f64,
 }
@@ -653,7 +656,7 @@ impl DiscreteLoop {
         if at_nyquist.re < 0.0 && at_nyquist.re.is_finite() {
             candidates.push((1.0 / at_nyquist.norm(), nyq));
         }
-        let (mut up, mut up_hz, mut down) = (None, None, None);
+        let (mut up, mut up_hz, mut down, mut down_hz) = (None, None, None, None);
         if stable {
             up = Some(f64::INFINITY);
             down = Some(f64::INFINITY);
@@ -665,12 +668,13 @@ impl DiscreteLoop {
                 up = Some(g);
                 up_hz = Some(f);
             }
-            if let Some(&(g, _)) = candidates
+            if let Some(&(g, f)) = candidates
                 .iter()
                 .rev()
                 .find(|(g, _)| *g < 1.0 && self.spectral_radius(g * (1.0 - 1e-6)) >= 1.0)
             {
                 down = Some(1.0 / g);
+                down_hz = Some(f);
             }
         }
         let modulus = values
@@ -686,6 +690,7 @@ impl DiscreteLoop {
             gain_increase: up,
             gain_decrease: down,
             gain_increase_hz: up_hz,
+            gain_decrease_hz: down_hz,
             modulus_margin: modulus,
         }
     }

@@ -45,8 +45,8 @@ pub fn lqr_loops(
         imp,
     )?;
     Ok(vec![
-        ("LQR, loop at the pitch input, as implemented".into(), pitch),
-        ("LQR, loop at the yaw input, as implemented".into(), yaw),
+        ("LQR pitch input, implemented".into(), pitch),
+        ("LQR yaw input, implemented".into(), yaw),
     ])
 }
 
@@ -80,17 +80,17 @@ pub fn siso_loops(
     )?;
     Ok(vec![
         (
-            "SISO pitch loop, as implemented".into(),
+            "SISO pitch loop, implemented".into(),
             pitch,
             Requirements::attitude(),
         ),
         (
-            "SISO yaw loop, as implemented".into(),
+            "SISO yaw loop, implemented".into(),
             yaw,
             Requirements::attitude(),
         ),
         (
-            "SISO position loop, as implemented".into(),
+            "SISO position loop, implemented".into(),
             position,
             Requirements::position(),
         ),
