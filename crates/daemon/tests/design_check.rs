@@ -277,3 +277,96 @@ fn sim_refuses_gains_for_another_robot_or_kinematics() {
     assert!(String::from_utf8_lossy(&heavier.stderr).contains("designed for other parameters"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue 14, must-show 4: `bbr design sensitivity` draws |S| and |T| with
+/// the requirement bounds (the thesis's Fig. 4.3-4.5, 4.13-4.14,
+/// 4.16-4.18); the largest |S| up to 2 Hz read from its CSV is the
+/// requirement row of `bbr design check`, continuous and as implemented.
+#[test]
+fn the_sensitivity_curve_s_maximum_below_2_hz_is_the_requirement_row() {
+    let bbr = env!("CARGO_BIN_EXE_bbr");
+    let out = Command::new(bbr)
+        .args(["design", "check", "--json"])
+        .output()
+        .unwrap();
+    let reports: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let row = |subject: &str| {
+        reports
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| r["rows"].as_array().unwrap())
+            .find(|r| r["subject"] == subject && r["quantity"] == "max |S| up to 2 Hz")
+            .unwrap_or_else(|| panic!("no row for {subject}"))["value"]
+            .as_f64()
+            .unwrap()
+    };
+    let dir = std::env::temp_dir().join(format!("bbr-sensitivity-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (controller, continuous, subject) in [
+        ("lqr", true, "LQR, loop at the pitch input"),
+        ("lqr", false, "LQR pitch input, implemented"),
+        ("siso", true, "SISO pitch loop"),
+        ("siso", false, "SISO pitch loop, implemented"),
+    ] {
+        let svg = dir.join(format!("{controller}-{continuous}.svg"));
+        let mut cmd = Command::new(bbr);
+        cmd.args([
+            "design",
+            "sensitivity",
+            "--loop",
+            "pitch",
+            "--controller",
+            controller,
+        ])
+        .args(["--csv", "-", "--svg"])
+        .arg(&svg);
+        if continuous {
+            cmd.arg("--continuous");
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let csv = String::from_utf8(out.stdout).unwrap();
+        let mut lines = csv.lines();
+        assert_eq!(lines.next(), Some("frequency_hz,s_db,t_db"));
+        let rows: Vec<[f64; 3]> = lines
+            .map(|l| {
+                let c: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+                [c[0], c[1], c[2]]
+            })
+            .collect();
+        let s_max = rows
+            .iter()
+            .filter(|r| r[0] <= 2.0)
+            .map(|r| r[1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let want = row(subject);
+        println!(
+            "{subject}: max |S| up to 2 Hz {s_max:.3} dB from the CSV, {want:.3} dB in the check"
+        );
+        assert!((s_max - want).abs() < 0.01, "{subject}: {s_max} vs {want}");
+        // S + T = 1: at low frequency |T| → 0 dB, |S| small; at the top
+        // of the plot the other way round.
+        assert!(
+            rows[0][2].abs() < 0.5 && rows[0][1] < -20.0,
+            "{:?}",
+            rows[0]
+        );
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains("|S|") && text.contains("|T|"));
+    }
+    // The bounds drawn: requirement 2 to 2 Hz at −14 dB; requirement 3
+    // from 100 Hz only where the plot goes beyond it (the continuous loop).
+    let req = bbr_core::siso::design::Requirements::attitude();
+    use bbr_tools::design::sensitivity_plot::bound_lines;
+    assert_eq!(bound_lines(&req, 1e-3, 99.9), vec![(1e-3, 2.0, -14.0)]);
+    assert_eq!(
+        bound_lines(&req, 1e-3, 1000.0),
+        vec![(1e-3, 2.0, -14.0), (100.0, 1000.0, -14.0)]
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -105,6 +105,30 @@ pub(crate) fn register_font() -> Result<(), PlotError> {
     if ok { Ok(()) } else { Err(PlotError::Font) }
 }
 
+/// A white, titled SVG picture of `size_px` at `path` (the font
+/// registered), for the design pictures; `empty` refuses a picture with
+/// no data.
+pub(crate) fn titled_svg<'a>(
+    path: &'a Path,
+    size_px: (u32, u32),
+    title: &str,
+    empty: bool,
+) -> Result<DrawingArea<SVGBackend<'a>, Shift>, PlotError> {
+    if empty {
+        return Err(PlotError::NoRecords {
+            dir: path.to_path_buf(),
+        });
+    }
+    register_font()?;
+    let draw = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let root = SVGBackend::new(path, size_px).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw(&e))?;
+    root.titled(title, ("sans-serif", 22)).map_err(|e| draw(&e))
+}
+
 /// Writes `tilt`, `path` and `torques`, each as PNG and SVG, into `dir`
 /// (created if missing), and returns the files written, PNG before SVG.
 /// `setpoint_m` is the ball's set point (x, y) \[m\], marked on the path;

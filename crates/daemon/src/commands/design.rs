@@ -18,6 +18,8 @@ pub enum DesignCommand {
     Bode(BodeArgs),
     /// The FIR torque filter of Sec. 5.1.2: its taps, magnitude and phase.
     Filter(FilterArgs),
+    /// A loop's |S| and |T| with the bounds of requirements 2 and 3 (Fig. 4.3-4.5).
+    Sensitivity(SensitivityArgs),
 }
 
 /// `bbr design filter` arguments.
@@ -116,9 +118,9 @@ pub enum OneControllerArg {
     Siso,
 }
 
-/// `bbr design bode` arguments.
+/// Which loop of which controller, continuous or as implemented.
 #[derive(Debug, Args)]
-pub struct BodeArgs {
+pub struct LoopSelect {
     #[command(flatten)]
     model: ModelArgs,
     /// Which loop.
@@ -127,17 +129,37 @@ pub struct BodeArgs {
     /// Which controller.
     #[arg(long, value_enum, default_value = "siso")]
     controller: OneControllerArg,
+    /// The continuous loop, as the thesis draws it (default: the loop as
+    /// implemented, as `bbr design check` judges it: discrete, delayed,
+    /// filtered, to the Nyquist frequency).
+    #[arg(long)]
+    continuous: bool,
+}
+
+/// `bbr design bode` arguments.
+#[derive(Debug, Args)]
+pub struct BodeArgs {
+    #[command(flatten)]
+    select: LoopSelect,
     /// Write the picture here (SVG).
     #[arg(long)]
     svg: Option<std::path::PathBuf>,
     /// Write the numbers here (CSV, - for standard output).
     #[arg(long)]
     csv: Option<String>,
-    /// The continuous loop, as the thesis draws it (default: the loop as
-    /// implemented, as `bbr design check` judges it: discrete, delayed,
-    /// filtered, to the Nyquist frequency).
+}
+
+/// `bbr design sensitivity` arguments.
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    #[command(flatten)]
+    select: LoopSelect,
+    /// Write the picture here (SVG).
     #[arg(long)]
-    continuous: bool,
+    svg: Option<std::path::PathBuf>,
+    /// Write the numbers here (CSV, - for standard output).
+    #[arg(long)]
+    csv: Option<String>,
 }
 
 /// The controller on the command line.
@@ -231,50 +253,46 @@ fn print_report(r: &Report) {
     }
 }
 
-fn bode(args: &BodeArgs) -> Result<ExitCode> {
-    use bbr_tools::design::bode_plot::{
-        BodeMarkers, bode_rows, discrete_bode_rows, to_csv, write_svg,
-    };
-    use bbr_tools::design::check::{LoopName, loop_margins, lqr_loop, siso_loop};
-    let loaded = args.model.load()?;
-    let which = match args.loop_name {
+/// The loop a command draws.
+enum Chosen {
+    /// The thesis's continuous loop gain.
+    Continuous(bbr_core::TransferFunction),
+    /// The loop as implemented, and how.
+    Implemented(bbr_tools::design::implemented::DiscreteLoop, Implementation),
+}
+
+fn choose(sel: &LoopSelect) -> Result<(super::model::Loaded, Chosen)> {
+    use bbr_tools::design::check::{LoopName, lqr_loop, siso_loop};
+    let loaded = sel.model.load()?;
+    let which = match sel.loop_name {
         LoopArg::Pitch => LoopName::Pitch,
         LoopArg::Yaw => LoopName::Yaw,
         LoopArg::Position => LoopName::Position,
     };
-    if args.controller == OneControllerArg::Lqr && which == LoopName::Position {
+    if sel.controller == OneControllerArg::Lqr && which == LoopName::Position {
         anyhow::bail!(
             "the LQR has no separate position loop: its pitch-input loop (--loop pitch) includes the position feedback"
         );
     }
-    let (rows, markers, m) = if args.continuous {
-        let l = match args.controller {
+    let chosen = if sel.continuous {
+        Chosen::Continuous(match sel.controller {
             OneControllerArg::Lqr => lqr_loop(&loaded.model, &loaded.config.lqr, which)?
                 .ok_or_else(|| anyhow::anyhow!("no such LQR loop"))?,
             OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
-        };
-        // The loop is sampled at the loop rate: its Nyquist frequency ends the plot.
-        let nyquist_hz = loaded.config.lqr.loop_rate_hz / 2.0;
-        let m = loop_margins(&l)?;
-        (
-            bode_rows(&l, nyquist_hz),
-            BodeMarkers::of(&m),
-            Summary::of(&m),
-        )
+        })
     } else {
         let imp = implementation(&loaded.config)?;
-        let loops: Vec<(String, bbr_tools::design::implemented::DiscreteLoop)> =
-            match args.controller {
-                OneControllerArg::Lqr => {
-                    implemented_check::lqr_loops(&loaded.model, &loaded.config.lqr, &imp)?
-                }
-                OneControllerArg::Siso => {
-                    implemented_check::siso_loops(&loaded.model, &SisoSpec::thesis(), &imp)?
-                        .into_iter()
-                        .map(|(s, l, _)| (s, l))
-                        .collect()
-                }
-            };
+        let loops = match sel.controller {
+            OneControllerArg::Lqr => {
+                implemented_check::lqr_loops(&loaded.model, &loaded.config.lqr, &imp)?
+            }
+            OneControllerArg::Siso => {
+                implemented_check::siso_loops(&loaded.model, &SisoSpec::thesis(), &imp)?
+                    .into_iter()
+                    .map(|(s, l, _)| (s, l))
+                    .collect()
+            }
+        };
         let key = match which {
             LoopName::Pitch => "pitch",
             LoopName::Yaw => "yaw",
@@ -284,28 +302,100 @@ fn bode(args: &BodeArgs) -> Result<ExitCode> {
             .into_iter()
             .find(|(s, _)| s.contains(key))
             .ok_or_else(|| anyhow::anyhow!("no implemented {key} loop"))?;
-        let m = l.margins();
-        (
-            discrete_bode_rows(&l),
-            BodeMarkers::of_discrete(&m),
-            Summary::of_discrete(&m, &imp),
-        )
+        Chosen::Implemented(l, imp)
     };
-    let title = format!(
+    Ok((loaded, chosen))
+}
+
+fn title(sel: &LoopSelect, loaded: &super::model::Loaded) -> String {
+    format!(
         "{:?} loop, {:?} controller, {} kinematics",
-        args.loop_name,
-        args.controller,
+        sel.loop_name,
+        sel.controller,
         loaded.model.kinematics().name()
-    );
+    )
+}
+
+fn write_csv(csv: Option<&str>, text: &str) -> Result<()> {
+    match csv {
+        Some("-") => print!("{text}"),
+        Some(path) => {
+            std::fs::write(path, text).map_err(|e| anyhow::anyhow!("cannot write {path}: {e}"))?
+        }
+        None => {}
+    }
+    Ok(())
+}
+
+fn sensitivity(args: &SensitivityArgs) -> Result<ExitCode> {
+    use bbr_core::siso::design::Requirements;
+    use bbr_tools::design::sensitivity_plot::{
+        continuous_rows, discrete_rows, max_s_db_up_to, to_csv, write_svg,
+    };
+    let (loaded, chosen) = choose(&args.select)?;
+    let req = match args.select.loop_name {
+        LoopArg::Position => Requirements::position(),
+        _ => Requirements::attitude(),
+    };
+    let (rows, how) = match &chosen {
+        Chosen::Continuous(l) => (
+            continuous_rows(l, 10.0 * req.noise_band_hz),
+            "continuous loop (the thesis's)".to_string(),
+        ),
+        Chosen::Implemented(l, imp) => (
+            discrete_rows(l),
+            format!("as implemented: {}", imp.describe()),
+        ),
+    };
+    let title = title(&args.select, &loaded);
+    if let Some(svg) = &args.svg {
+        write_svg(&rows, &req, &title, svg)?;
+    }
+    write_csv(args.csv.as_deref(), &to_csv(&rows))?;
+    if args.csv.as_deref() != Some("-") {
+        println!("{title}");
+        println!("  {how}");
+        if let Some(s) = max_s_db_up_to(&rows, req.disturbance_band_hz) {
+            println!(
+                "  max |S| up to {} Hz: {s:.2} dB (requirement 2: <= {} dB)",
+                req.disturbance_band_hz, req.max_sensitivity_db
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bode(args: &BodeArgs) -> Result<ExitCode> {
+    use bbr_tools::design::bode_plot::{
+        BodeMarkers, bode_rows, discrete_bode_rows, to_csv, write_svg,
+    };
+    use bbr_tools::design::check::loop_margins;
+    let (loaded, chosen) = choose(&args.select)?;
+    let (rows, markers, m) = match &chosen {
+        Chosen::Continuous(l) => {
+            // The loop is sampled at the loop rate: its Nyquist frequency ends the plot.
+            let nyquist_hz = loaded.config.lqr.loop_rate_hz / 2.0;
+            let m = loop_margins(l)?;
+            (
+                bode_rows(l, nyquist_hz),
+                BodeMarkers::of(&m),
+                Summary::of(&m),
+            )
+        }
+        Chosen::Implemented(l, imp) => {
+            let m = l.margins();
+            (
+                discrete_bode_rows(l),
+                BodeMarkers::of_discrete(&m),
+                Summary::of_discrete(&m, imp),
+            )
+        }
+    };
+    let title = title(&args.select, &loaded);
     if let Some(svg) = &args.svg {
         write_svg(&rows, &title, Some(&markers), svg)?;
     }
-    match args.csv.as_deref() {
-        Some("-") => print!("{}", to_csv(&rows)),
-        Some(path) => std::fs::write(path, to_csv(&rows))
-            .map_err(|e| anyhow::anyhow!("cannot write {path}: {e}"))?,
-        None => {}
-    }
+    write_csv(args.csv.as_deref(), &to_csv(&rows))?;
     if args.csv.as_deref() != Some("-") {
         println!("{title}");
         for line in &m.lines {
@@ -384,6 +474,7 @@ impl Summary {
 pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
     match cmd {
         DesignCommand::Bode(args) => bode(args),
+        DesignCommand::Sensitivity(args) => sensitivity(args),
         DesignCommand::Filter(args) => filter(args),
         DesignCommand::Check(args) => {
             let loaded = args.model.load()?;

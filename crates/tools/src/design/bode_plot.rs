@@ -1,7 +1,7 @@
 //! The Bode plot of a loop gain as an SVG picture and as CSV numbers.
 
 use super::implemented::{DiscreteLoop, DiscreteMargins};
-use crate::plot::{PlotError, register_font};
+use crate::plot::{PlotError, titled_svg};
 use bbr_core::TransferFunction;
 use bbr_core::lti::freq::{FrequencyGrid, GainMargin, Margins, bode};
 use plotters::prelude::*;
@@ -175,17 +175,7 @@ pub fn write_svg(
     markers: Option<&BodeMarkers>,
     path: &Path,
 ) -> Result<(), PlotError> {
-    if rows.is_empty() {
-        return Err(PlotError::NoRecords {
-            dir: path.to_path_buf(),
-        });
-    }
-    register_font()?;
-    let root = SVGBackend::new(path, (1000, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| draw_err(path, e))?;
+    let root = titled_svg(path, (1000, 800), title, rows.is_empty())?;
     let (top, bottom) = root.split_vertically(390);
     let f_lo = rows[0].frequency_hz;
     let f_hi = rows[rows.len() - 1].frequency_hz;

@@ -10,3 +10,4 @@ pub mod implemented;
 pub mod implemented_check;
 pub mod linear_sim;
 pub mod plane;
+pub mod sensitivity_plot;
