@@ -370,3 +370,97 @@ fn the_sensitivity_curve_s_maximum_below_2_hz_is_the_requirement_row() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Issue 14's pictures: the ρ sweep of Fig. 4.2. On the thesis's
+/// kinematics "only for ρ = 100 and ρ = 10 the settling time does not
+/// satisfy controller requirement 4)" (Sec. 4.3.2): the other three settle
+/// in 2-4 s; a larger ρ settles later with less torque. The sweep's
+/// ρ = 0.25 is the check's own inverse step.
+#[test]
+fn the_rho_sweep_reproduces_fig_4_2_s_verdicts() {
+    use bbr_tools::design::rho_sweep::{THESIS_RHOS, sweep};
+    let runs = sweep(
+        &model(Kinematics::Thesis),
+        &LqrConfig::default(),
+        &THESIS_RHOS,
+        3.75,
+    )
+    .unwrap();
+    for r in &runs {
+        println!(
+            "rho {}: settles {:?} s, peak wheel torque {:.2} N m",
+            r.rho, r.settling_s, r.peak_wheel_nm
+        );
+        let r4 = r.settling_s.is_some_and(|t| (2.0..=4.0).contains(&t));
+        assert_eq!(r4, r.rho < 10.0, "rho {}", r.rho);
+        assert_eq!(
+            r.failed.iter().any(|f| f.starts_with("R4")),
+            !r4,
+            "rho {}",
+            r.rho
+        );
+    }
+    // README: ρ = 10 and 100 settle in 4.14 s and 5.16 s (pinned from bbr;
+    // the thesis's figure shows them past 4 s without a number).
+    let late: Vec<String> = runs[3..]
+        .iter()
+        .map(|r| format!("{:.2}", r.settling_s.unwrap()))
+        .collect();
+    assert_eq!(late, ["4.14", "5.16"]);
+    for w in runs.windows(2) {
+        assert!(w[1].settling_s.unwrap() > w[0].settling_s.unwrap());
+        assert!(w[1].peak_wheel_nm < w[0].peak_wheel_nm);
+    }
+    let m = model(Kinematics::Physical);
+    let one = sweep(&m, &LqrConfig::default(), &[0.25], 3.75).unwrap();
+    let (lqr, _) = check_lqr(&m, &LqrConfig::default(), 3.75).unwrap();
+    let t = value(&lqr, 4, "inverse step", "settling");
+    assert!((one[0].settling_s.unwrap() - t).abs() < 1e-12, "{t}");
+    // The command: the CSV's columns, one per ρ, every 10 ms for 15 s; the
+    // picture's legend; a ρ that is no weight refused naming the flag.
+    let bbr = env!("CARGO_BIN_EXE_bbr");
+    let out = Command::new(bbr)
+        .args([
+            "design",
+            "rho-sweep",
+            "--kinematics",
+            "thesis",
+            "--csv",
+            "-",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let csv = String::from_utf8(out.stdout).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t_s,rho_0.01,rho_0.1,rho_1,rho_10,rho_100")
+    );
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 1501, "0 to 15 s");
+    assert!(rows[0].starts_with("0.000,10.000000,10.000000"));
+    let dir = std::env::temp_dir().join(format!("bbr-rho-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("rho.svg");
+    let out = Command::new(bbr)
+        .args(["design", "rho-sweep", "--kinematics", "thesis", "--svg"])
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("ρ = 10: settles in 4.14 s (R4 !!)"), "legend");
+    for bad in ["0", "nan", "-1"] {
+        let out = Command::new(bbr)
+            .args(["design", "rho-sweep", "--rho", bad])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--rho"),
+            "{bad}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

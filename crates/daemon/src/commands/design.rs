@@ -20,6 +20,8 @@ pub enum DesignCommand {
     Filter(FilterArgs),
     /// A loop's |S| and |T| with the bounds of requirements 2 and 3 (Fig. 4.3-4.5).
     Sensitivity(SensitivityArgs),
+    /// The LQR for several ρ: each inverse step overlaid, with its verdicts (Fig. 4.2).
+    RhoSweep(RhoSweepArgs),
 }
 
 /// `bbr design filter` arguments.
@@ -145,6 +147,23 @@ pub struct BodeArgs {
     #[arg(long)]
     svg: Option<std::path::PathBuf>,
     /// Write the numbers here (CSV, - for standard output).
+    #[arg(long)]
+    csv: Option<String>,
+}
+
+/// `bbr design rho-sweep` arguments.
+#[derive(Debug, Args)]
+pub struct RhoSweepArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The values of ρ (default: the thesis's 0.01, 0.1, 1, 10, 100); the
+    /// other weights are the config's `[lqr]`.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = super::number::rho)]
+    rho: Vec<f64>,
+    /// Write the picture here (SVG).
+    #[arg(long)]
+    svg: Option<std::path::PathBuf>,
+    /// Write the pitch of every run every 10 ms here (CSV, - for standard output).
     #[arg(long)]
     csv: Option<String>,
 }
@@ -365,6 +384,45 @@ fn sensitivity(args: &SensitivityArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn rho_sweep(args: &RhoSweepArgs) -> Result<ExitCode> {
+    use bbr_tools::design::rho_sweep::{THESIS_RHOS, legend, sweep, to_csv, write_svg};
+    let loaded = args.model.load()?;
+    let rhos = if args.rho.is_empty() {
+        THESIS_RHOS.to_vec()
+    } else {
+        args.rho.clone()
+    };
+    let runs = sweep(
+        &loaded.model,
+        &loaded.config.lqr,
+        &rhos,
+        loaded.config.motors.max_torque_nm,
+    )?;
+    let title = format!(
+        "LQR inverse step for several rho, {} kinematics",
+        loaded.model.kinematics().name()
+    );
+    if let Some(svg) = &args.svg {
+        write_svg(&runs, &title, svg)?;
+    }
+    // The linear step is sampled at 1 ms: every tenth sample is 10 ms.
+    write_csv(args.csv.as_deref(), &to_csv(&runs, 10))?;
+    if args.csv.as_deref() != Some("-") {
+        println!("{title}");
+        for r in &runs {
+            println!(
+                "  {} (peak wheel torque {:.2} N m)",
+                legend(r),
+                r.peak_wheel_nm
+            );
+            for f in &r.failed {
+                println!("      fails {f}");
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn bode(args: &BodeArgs) -> Result<ExitCode> {
     use bbr_tools::design::bode_plot::{
         BodeMarkers, bode_rows, discrete_bode_rows, to_csv, write_svg,
@@ -475,6 +533,7 @@ pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
     match cmd {
         DesignCommand::Bode(args) => bode(args),
         DesignCommand::Sensitivity(args) => sensitivity(args),
+        DesignCommand::RhoSweep(args) => rho_sweep(args),
         DesignCommand::Filter(args) => filter(args),
         DesignCommand::Check(args) => {
             let loaded = args.model.load()?;

@@ -358,6 +358,42 @@ fn db(x: f64) -> f64 {
     20.0 * x.log10()
 }
 
+/// The LQR's linear inverse step (Sec. 4.3.2): from a pitch of 10°, the
+/// closed loop ẋ = (A − BK) x at 1 ms for 15 s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InverseStep {
+    /// The sample time \[s\].
+    pub dt_s: f64,
+    /// The pitch at each sample \[rad\].
+    pub pitch_rad: Vec<f64>,
+    /// The largest wheel torque asked for \[N m\].
+    pub peak_wheel_nm: f64,
+}
+
+impl InverseStep {
+    /// The settling time into ±0.5° (requirement 4), `None` if never.
+    pub fn settling_time_s(&self) -> Option<f64> {
+        settling_time_s(&self.pitch_rad, 0.0, SETTLING_BAND_RAD, self.dt_s)
+    }
+}
+
+/// The inverse step of the LQR `gains` on `model`'s linearization.
+pub fn lqr_inverse_step(model: &BallBot, gains: &LqrGains) -> Result<InverseStep, CheckError> {
+    let lin = LinearModel::upright(model)?;
+    let a = DMatrix::from_fn(10, 10, |i, j| lin.a[(i, j)]);
+    let b = DMatrix::from_fn(10, 3, |i, j| lin.b[(i, j)]);
+    let k = DMatrix::from_fn(3, 10, |i, j| gains.k[(i, j)]);
+    let sim = Sampled::new(&(&a - &b * &k), &DVector::zeros(10), DT_S)?;
+    let mut x0 = DVector::zeros(10);
+    x0[2] = INVERSE_STEP_RAD;
+    let xs = sim.run(&x0, HORIZON_S, |_| 0.0);
+    Ok(InverseStep {
+        dt_s: DT_S,
+        pitch_rad: xs.iter().map(|x| x[2]).collect(),
+        peak_wheel_nm: xs.iter().map(|x| (&k * x).amax()).fold(0.0, f64::max),
+    })
+}
+
 /// The LQR's requirement table.
 pub fn check_lqr(
     model: &BallBot,
@@ -413,14 +449,10 @@ pub fn check_lqr(
     let a_cl = &a - &b * &k;
     let b_w: DVector<f64> = -(&b * k.column(3));
     let sim = Sampled::new(&a_cl, &b_w, DT_S)?;
-    let mut x0 = DVector::zeros(10);
-    x0[2] = INVERSE_STEP_RAD;
-    let xs = sim.run(&x0, HORIZON_S, |_| 0.0);
-    let pitch: Vec<f64> = xs.iter().map(|x| x[2]).collect();
-    let step_peak = xs.iter().map(|x| (&k * x).amax()).fold(0.0, f64::max);
+    let step = lqr_inverse_step(model, &gains)?;
     rows.push(inverse_step_row(
-        &pitch,
-        step_peak,
+        &step.pitch_rad,
+        step.peak_wheel_nm,
         "linear model from an initial pitch of 10 deg (Sec. 4.3.2)",
     ));
     let peaks: Vec<(f64, f64)> = DISTURBANCE_AMPLITUDES_DEG

@@ -10,4 +10,5 @@ pub mod implemented;
 pub mod implemented_check;
 pub mod linear_sim;
 pub mod plane;
+pub mod rho_sweep;
 pub mod sensitivity_plot;
