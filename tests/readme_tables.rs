@@ -10,7 +10,7 @@ fn readmes_generated_tables_are_what_the_runs_give() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     let tables = readme_tables::tables().unwrap();
-    assert_eq!(tables.len(), 2);
+    assert_eq!(tables.len(), 3);
     for t in &tables {
         let committed = readme_tables::current(&readme, t.name).unwrap();
         assert_eq!(
@@ -35,4 +35,41 @@ fn splice_replaces_only_between_the_markers() {
         "a\n<!-- table x: made by cargo run --example readme_tables -->\n| new |\n<!-- end table x -->\nb\n"
     );
     assert!(readme_tables::current("no markers", "x").is_err());
+}
+
+/// Issue 14, must-show 2, as far as it holds today: under the thesis's
+/// noise nobody falls in any of the 42 runs, and the LQR's and the MPC's
+/// moves settle with under 5% of the ticks saturated, with either
+/// estimator. (The SISO cascade's saturation is the issue's open point;
+/// README's table shows it.)
+#[test]
+fn under_the_thesis_noise_nobody_falls_and_the_lqr_and_the_mpc_settle() {
+    use bbr_robot::control_loop::ControllerKind;
+    use bbr_sim::scenario::ScenarioKind;
+    let config = bbr_daemon::config::Config::load_or_embedded(None).unwrap();
+    let runs = readme_tables::noise_matrix_runs(&config).unwrap();
+    assert_eq!(runs.len(), 42);
+    for r in &runs {
+        let s = &r.summary;
+        let what = format!(
+            "{} {} {}",
+            r.scenario.name(),
+            r.controller.name(),
+            r.estimator.name()
+        );
+        assert!(!s.fell, "{what} fell at {:?} s", s.fell_at_s);
+        if r.controller != ControllerKind::Siso {
+            assert!(
+                s.saturated_fraction < 0.05,
+                "{what}: {}",
+                s.saturated_fraction
+            );
+            if r.scenario == ScenarioKind::Move {
+                assert!(
+                    s.position_settling_time_s.is_some(),
+                    "{what} does not settle"
+                );
+            }
+        }
+    }
 }

@@ -1,3 +1,4 @@
+#![allow(dead_code)] // the example uses the tables, the tests the runs too
 //! README's tables that come from a run of `bbr sim`, made by the runs
 //! themselves (issue 21: a table copied by hand goes stale, a table made
 //! by a script and compared by a test cannot).
@@ -44,20 +45,44 @@ fn sim(
     controller: ControllerKind,
     kinematics: Kinematics,
 ) -> Result<Run, String> {
+    sim_with(
+        config,
+        kind,
+        controller,
+        kinematics,
+        EstimatorKind::Truth,
+        false,
+    )
+}
+
+/// A run as `bbr sim` makes it: `noisy` is `--noise thesis` (else `off`).
+fn sim_with(
+    config: &Config,
+    kind: ScenarioKind,
+    controller: ControllerKind,
+    kinematics: Kinematics,
+    estimator: EstimatorKind,
+    noisy: bool,
+) -> Result<Run, String> {
     let params = config.robot_params().map_err(|e| e.to_string())?.model;
     let limits = config.reference.limits().map_err(|e| e.to_string())?;
+    let (profile, noise_name) = if noisy {
+        (SensorProfile::thesis(), "thesis")
+    } else {
+        (SensorProfile::off(), "off")
+    };
     let setup = SimSetup {
         params,
         kinematics,
         lqr: config.lqr.clone(),
         choices: LoopChoices {
             controller,
-            estimator: EstimatorKind::Truth,
+            estimator,
             mpc: config.mpc.clone(),
             ..LoopChoices::default()
         },
-        profile: SensorProfile::off(),
-        noise_name: "off".into(),
+        profile,
+        noise_name: noise_name.into(),
         seed: 1,
         safety: bbr_robot::safety::SafetyLimits::default(),
         reference: limits,
@@ -154,10 +179,107 @@ fn mpc_move(config: &Config) -> Result<Table, String> {
     })
 }
 
+/// The scenarios of the noise matrix, in README's order.
+pub const MATRIX_SCENARIOS: [ScenarioKind; 7] = [
+    ScenarioKind::Station,
+    ScenarioKind::InverseStep,
+    ScenarioKind::Disturbance,
+    ScenarioKind::Push,
+    ScenarioKind::Move,
+    ScenarioKind::Circle,
+    ScenarioKind::FigureEight,
+];
+
+/// The controllers and estimators of the noise matrix, its columns.
+pub const MATRIX_COLUMNS: [(ControllerKind, EstimatorKind); 6] = [
+    (ControllerKind::Lqr, EstimatorKind::Complementary),
+    (ControllerKind::Lqr, EstimatorKind::Kalman),
+    (ControllerKind::Mpc, EstimatorKind::Complementary),
+    (ControllerKind::Mpc, EstimatorKind::Kalman),
+    (ControllerKind::Siso, EstimatorKind::Complementary),
+    (ControllerKind::Siso, EstimatorKind::Kalman),
+];
+
+/// One cell of the noise matrix.
+pub struct MatrixRun {
+    pub scenario: ScenarioKind,
+    pub controller: ControllerKind,
+    pub estimator: EstimatorKind,
+    pub summary: Summary,
+}
+
+/// Every scenario × controller × estimator under `--noise thesis` on the
+/// physical model (issue 14, must-show 2), each as `bbr sim` runs it.
+pub fn noise_matrix_runs(config: &Config) -> Result<Vec<MatrixRun>, String> {
+    let mut runs = Vec::new();
+    for scenario in MATRIX_SCENARIOS {
+        for (controller, estimator) in MATRIX_COLUMNS {
+            let r = sim_with(
+                config,
+                scenario,
+                controller,
+                Kinematics::Physical,
+                estimator,
+                true,
+            )?;
+            runs.push(MatrixRun {
+                scenario,
+                controller,
+                estimator,
+                summary: r.summary,
+            });
+        }
+    }
+    Ok(runs)
+}
+
+/// A cell: `falls at T s`, or the settling time where the scenario has one
+/// (the position's for the move) and the share of saturated ticks.
+fn matrix_cell(run: &MatrixRun) -> String {
+    let s = &run.summary;
+    if s.fell {
+        return format!("falls at {:.2} s", s.fell_at_s.unwrap_or(f64::NAN));
+    }
+    let settle = match run.scenario {
+        ScenarioKind::Move => Some(s.position_settling_time_s),
+        ScenarioKind::InverseStep | ScenarioKind::Push => Some(s.settling_time_s),
+        _ => None,
+    };
+    let sat = format!("{:.1}% sat.", s.saturated_fraction * 100.0);
+    match settle {
+        Some(t) => format!("{}, {sat}", seconds(t)),
+        None => sat,
+    }
+}
+
+fn noise_matrix(runs: &[MatrixRun]) -> Table {
+    let mut lines = vec![
+        "| scenario (`--noise thesis`) | LQR, compl. | LQR, Kalman | MPC, compl. | MPC, Kalman | SISO, compl. | SISO, Kalman |".to_string(),
+        "| --- | --- | --- | --- | --- | --- | --- |".to_string(),
+    ];
+    for scenario in MATRIX_SCENARIOS {
+        let cells: Vec<String> = runs
+            .iter()
+            .filter(|r| r.scenario == scenario)
+            .map(matrix_cell)
+            .collect();
+        lines.push(format!("| {} | {} |", scenario.name(), cells.join(" | ")));
+    }
+    Table {
+        name: "noise-matrix",
+        markdown: lines.join("\n"),
+    }
+}
+
 /// Every generated table, from fresh runs.
 pub fn tables() -> Result<Vec<Table>, String> {
     let config = Config::load_or_embedded(None).map_err(|e| e.to_string())?;
-    Ok(vec![simulator(&config)?, mpc_move(&config)?])
+    let runs = noise_matrix_runs(&config)?;
+    Ok(vec![
+        simulator(&config)?,
+        mpc_move(&config)?,
+        noise_matrix(&runs),
+    ])
 }
 
 fn begin_marker(name: &str) -> String {
