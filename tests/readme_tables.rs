@@ -38,13 +38,15 @@ fn splice_replaces_only_between_the_markers() {
 }
 
 /// Issue 14, must-show 2, as far as it holds today: under the thesis's
-/// noise nobody falls in any of the 42 runs, and the LQR's and the MPC's
-/// moves settle with under 5% of the ticks saturated, with either
-/// estimator. (The SISO cascade's saturation is the issue's open point;
-/// README's table shows it.)
+/// noise nobody falls in any of the 42 runs, every controller saturates on
+/// under 5% of the ticks, and every move settles but the SISO cascade's
+/// with the complementary filter (9 cm off: the accelerometer's bias leans
+/// it, and its position loop has no integral; the issue's open point,
+/// asserted as it stands so that a fix shows here).
 #[test]
-fn under_the_thesis_noise_nobody_falls_and_the_lqr_and_the_mpc_settle() {
+fn under_the_thesis_noise_nobody_falls_and_every_controller_saturates_under_5_percent() {
     use bbr_robot::control_loop::ControllerKind;
+    use bbr_robot::estimator::EstimatorKind;
     use bbr_sim::scenario::ScenarioKind;
     let config = bbr_daemon::config::Config::load_or_embedded(None).unwrap();
     let runs = readme_tables::noise_matrix_runs(&config).unwrap();
@@ -58,18 +60,21 @@ fn under_the_thesis_noise_nobody_falls_and_the_lqr_and_the_mpc_settle() {
             r.estimator.name()
         );
         assert!(!s.fell, "{what} fell at {:?} s", s.fell_at_s);
-        if r.controller != ControllerKind::Siso {
-            assert!(
-                s.saturated_fraction < 0.05,
-                "{what}: {}",
-                s.saturated_fraction
+        assert!(
+            s.saturated_fraction < 0.05,
+            "{what}: {}",
+            s.saturated_fraction
+        );
+        if r.scenario == ScenarioKind::Move {
+            let open_point =
+                r.controller == ControllerKind::Siso && r.estimator == EstimatorKind::Complementary;
+            assert_eq!(
+                s.position_settling_time_s.is_some(),
+                !open_point,
+                "{what}: settling {:?}, {:?} m off",
+                s.position_settling_time_s,
+                s.position_error_m
             );
-            if r.scenario == ScenarioKind::Move {
-                assert!(
-                    s.position_settling_time_s.is_some(),
-                    "{what} does not settle"
-                );
-            }
         }
     }
 }

@@ -63,9 +63,9 @@ fn kalman_beats_the_complementary_filter_by_30_percent() {
     assert!(kf < 0.7 * cf, "complementary {cf}, Kalman {kf}");
     // Pinned figures (README; with the accelerometer compensated for the
     // IMU's acceleration, the default: 0.266 and 0.109 without).
-    assert!((cf - 0.265).abs() < 0.0005, "{cf}");
-    assert!((kf - 0.117).abs() < 0.0005, "{kf}");
-    assert_eq!(format!("{:.0}", (1.0 - kf / cf) * 100.0), "56", "56% lower");
+    assert_eq!(format!("{cf:.3}"), "0.262", "{cf}");
+    assert_eq!(format!("{kf:.3}"), "0.107", "{kf}");
+    assert_eq!(format!("{:.0}", (1.0 - kf / cf) * 100.0), "59", "59% lower");
 }
 
 /// Must-show 3: The odometry (Eq. 4.40, incremental, rotated by the yaw) reconstructs a
@@ -163,9 +163,9 @@ fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
     // README's figures, to the 0.1 dB it states them with: pinned from
     // bbr's own output (the thesis shows the noisy torques and the rates'
     // spectra, Fig. 5.4 and 5.6, but gives no band power).
-    assert!((db(p_avg) + 2.0).abs() < 0.05, "averaged: {} dB", db(p_avg));
+    assert!((db(p_avg) + 1.6).abs() < 0.05, "averaged: {} dB", db(p_avg));
     assert!(
-        (db(p_fil) + 19.0).abs() < 0.05,
+        (db(p_fil) + 16.6).abs() < 0.05,
         "averaged + FIR: {} dB",
         db(p_fil)
     );
@@ -178,9 +178,9 @@ fn oversampling_and_the_fir_cut_the_torque_noise_by_10_db() {
 /// the commanded torque, put the accelerations that did not happen into its
 /// tilt offset, and dragged the tilt estimate away: the robot fell at
 /// 0.30 s with a 30° estimation error. With the torque that reached the
-/// wheels it holds station (seed 1: 1.24° peak tilt, 14% of the ticks
-/// saturated, 0.30° RMS estimation error; the bounds are the fall's
-/// opposite, not pins).
+/// wheels it holds station (the bounds are the fall's opposite, not
+/// pins; since the accelerometer's compensation takes the torque acting
+/// now, the cascade saturates far less, 0.2% of the ticks here).
 #[test]
 fn the_kalman_filter_does_not_diverge_when_the_siso_cascade_saturates() {
     let sc = scenario(ScenarioKind::Station, 15.0, None);

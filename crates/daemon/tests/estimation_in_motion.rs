@@ -251,15 +251,15 @@ fn the_move_to_3_1_with_thesis_noise_settles_with_the_truths_peak_tilt() {
     // (pinned from bbr; seed 1).
     let two = |v: Vec<Summary>| <[Summary; 2]>::try_from(v).expect("two estimators");
     let before = Shown {
-        settling: ["13.95", "7.26"],
-        peak: ["12.6", "12.2"],
-        rms: ["2.52", "2.53"],
+        settling: ["13.95", "7.25"],
+        peak: ["12.6", "12.3"],
+        rms: ["2.52", "2.58"],
     };
     assert_shown("uncompensated", &two(plains), &before, [1, 2]);
     let after = Shown {
-        settling: ["4.62", "4.63"],
-        peak: ["8.74", "8.50"],
-        rms: ["0.28", "0.21"],
+        settling: ["4.61", "6.09"],
+        peak: ["8.76", "8.70"],
+        rms: ["0.27", "0.14"],
     };
     assert_shown("compensated", &two(comps), &after, [2, 2]);
     assert_eq!(shown(truth.settling_time_s, 2), "6.00");
@@ -322,12 +322,11 @@ fn the_compensation_follows_the_heading() {
     assert!(plain.rms_tilt_estimation_error_deg > 1.5);
 }
 
-/// Station keeping with the `thesis` noise: the complementary filter is
-/// not worse with the compensation (the blend's low-pass takes the slow
-/// acceleration from the ball's velocity, so the accelerometer's bias is
-/// not amplified); the Kalman filters lose up to a tenth (7% with seed 1,
-/// 5-12% over seeds 1-6 since the ball filter predicts with the torque
-/// that reached the wheels); the model alone amplifies the bias for both.
+/// Station keeping with the `thesis` noise is not worse with the
+/// compensation (the blend's low-pass takes the slow acceleration from the
+/// ball's velocity, so the accelerometer's bias is not amplified; the
+/// torque in its model is the one acting now, a tick after it was sent);
+/// the model alone amplifies the bias.
 #[test]
 fn station_keeping_is_not_worse() {
     for est in ESTIMATORS {
@@ -343,12 +342,8 @@ fn station_keeping_is_not_worse() {
             model.rms_tilt_estimation_error_deg
         );
         assert!(!comp.fell);
-        let allowed = match est {
-            EstimatorKind::Complementary => 1.05,
-            _ => 1.10,
-        };
         assert!(
-            comp.rms_tilt_estimation_error_deg < plain.rms_tilt_estimation_error_deg * allowed,
+            comp.rms_tilt_estimation_error_deg < plain.rms_tilt_estimation_error_deg * 1.05,
             "{}",
             est.name()
         );
@@ -356,8 +351,8 @@ fn station_keeping_is_not_worse() {
         // README's station-keeping figures, uncompensated and compensated
         // (pinned from bbr; the thesis gives no estimation error).
         let want = match est {
-            EstimatorKind::Complementary => ["0.266", "0.265"],
-            _ => ["0.109", "0.117"],
+            EstimatorKind::Complementary => ["0.266", "0.262"],
+            _ => ["0.108", "0.107"],
         };
         let got = [
             format!("{:.3}", plain.rms_tilt_estimation_error_deg),
@@ -366,7 +361,7 @@ fn station_keeping_is_not_worse() {
         assert_eq!(got, want, "{}", est.name());
         // README: the model alone amplifies the bias (0.418° / 0.133°).
         let model_deg = match est {
-            EstimatorKind::Complementary => "0.418",
+            EstimatorKind::Complementary => "0.416",
             _ => "0.133",
         };
         let m = model.rms_tilt_estimation_error_deg;

@@ -152,9 +152,9 @@ fn the_mpc_arrives_sooner_within_the_limits() {
 /// (50 iterations at most, 13 a tick) then gave up 20 of the move's 500
 /// plans and arrived at 4.77 s. A warm start that has not converged in 12
 /// iterations is now restarted cold (`WARM_PATIENCE`): at most one plan is
-/// given up, and the move arrives near clarabel's (3.85 s, `bbr sim --scenario move
-/// --controller mpc --noise thesis` with `[mpc] solver = "clarabel"`,
-/// `planner = "thread"`; 3.91 s with bbr's solver).
+/// given up, and the move arrives in 3.92 s (`bbr sim --scenario move
+/// --controller mpc --noise thesis`; clarabel's plans on the planner
+/// thread, `[mpc] solver = "clarabel"`, `planner = "thread"`: 4.34 s).
 #[test]
 fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
     let config = Config::load_or_embedded(None).unwrap();
@@ -191,14 +191,15 @@ fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
     assert!(arrival_s < 4.2, "arrival {arrival_s} s");
     // README, "The MPC" (pinned from bbr, seed 1: no independent reference
     // for a noisy run): arrives in 3.91 s, the true tilt reaches 9.69°.
-    assert_eq!(format!("{arrival_s:.2}"), "3.91");
-    assert_eq!(format!("{:.2}", mpc.peak_tilt_deg), "9.69");
+    assert_eq!(format!("{arrival_s:.2}"), "3.92");
+    assert_eq!(format!("{:.2}", mpc.peak_tilt_deg), "9.74");
 }
 
 /// README, "The MPC": under the same noise clarabel's plans (planner
-/// thread, made in their tick on the simulated clock) arrive in 3.85 s,
-/// and the SISO cascade never settles: 9 cm off at the end, a wheel at
-/// its limit in 93.8% of the ticks (issue 14). Pinned from bbr, seed 1.
+/// thread, made in their tick on the simulated clock) arrive in 4.34 s,
+/// and the SISO cascade never settles: 9 cm off at the end (the
+/// accelerometer's bias leans it, and its position loop has no integral),
+/// a wheel at its limit in 0.1% of the ticks. Pinned from bbr, seed 1.
 #[test]
 fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
     let mut config = Config::load_or_embedded(None).unwrap();
@@ -215,7 +216,7 @@ fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
     println!("clarabel under the thesis noise: arrival {arrival_s:?} s");
     assert_eq!(
         arrival_s.map(|t| format!("{t:.2}")).as_deref(),
-        Some("3.85")
+        Some("4.34")
     );
     let siso = run_move_with(
         &Config::load_or_embedded(None).unwrap(),
@@ -234,7 +235,7 @@ fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
     assert_eq!(format!("{:.0}", error_m * 100.0), "9");
     assert_eq!(
         format!("{:.1}", siso.summary.saturated_fraction * 100.0),
-        "93.8"
+        "0.1"
     );
 }
 

@@ -270,6 +270,7 @@ fn build_loop_with(
         },
         imu_position_body_m: nalgebra::Vector3::from(profile.imu.position_body_m),
         accel_compensation: choices.accel_compensation,
+        torque_delay_ticks: profile.motor.delay_samples,
     };
     let estimator = Estimator::new(choices.estimator, &setup)?;
     let fir = if choices.torque_filter {

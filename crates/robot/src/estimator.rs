@@ -52,12 +52,13 @@ pub enum AccelCompensation {
     /// From the linear model at the last tick's estimate and torque: the
     /// ball's acceleration c ψ + d τ̃ per axis and the body's angular
     /// acceleration ψ̈ = a ψ + b τ̃ at the IMU's lever arm, with the gyro's
-    /// rate for the centripetal term. The torque is the one that reached
-    /// the wheels (after the motors' limit). Exact in moves without noise,
+    /// rate for the centripetal term. The torque is the one acting on the
+    /// wheels (after the motors' limit, sent the transport delay earlier).
+    /// Exact in moves without noise,
     /// but its tilt term sees the estimate's own offset (an accelerometer
     /// bias b reads as a tilt b/g, which the model turns into an
     /// acceleration that is not there): the offset is amplified, station
-    /// keeping with the `thesis` noise 0.418° RMS instead of 0.266°.
+    /// keeping with the `thesis` noise 0.416° RMS instead of 0.266°.
     Model,
     /// The IMU's velocity (the ball's estimated velocity plus ω × p at the
     /// IMU's position p) differenced over the last tick. Not usable alone:
@@ -146,6 +147,41 @@ pub struct EstimatorSetup {
     pub imu_position_body_m: Vector3<f64>,
     /// How the accelerometer is compensated for the IMU's acceleration.
     pub accel_compensation: AccelCompensation,
+    /// Ticks from a torque's allocation to the wheels acting on it (the
+    /// motors' transport delay: the serial link delivers it in the next
+    /// loop; at most [`MAX_TORQUE_DELAY_TICKS`]). The accelerometer's
+    /// compensation and the ball filter take the torque that acts now.
+    pub torque_delay_ticks: usize,
+}
+
+/// The longest transport delay the estimator follows \[ticks\].
+pub const MAX_TORQUE_DELAY_TICKS: usize = bbr_plant::sensors::MAX_DELAY_SAMPLES;
+
+/// The wheel torques allocated in the last ticks, newest first: the one
+/// acting now is `delay` ticks old. Fixed size, no allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TorqueHistory {
+    wheel_nm: [Vector3<f64>; MAX_TORQUE_DELAY_TICKS + 1],
+    newest: usize,
+    delay: usize,
+}
+
+impl TorqueHistory {
+    fn new(delay: usize) -> Self {
+        Self {
+            wheel_nm: [Vector3::zeros(); MAX_TORQUE_DELAY_TICKS + 1],
+            newest: 0,
+            delay: delay.min(MAX_TORQUE_DELAY_TICKS),
+        }
+    }
+
+    /// Records the last tick's allocation and returns the torques acting.
+    fn push(&mut self, wheel_nm: &Vector3<f64>) -> Vector3<f64> {
+        let n = self.wheel_nm.len();
+        self.newest = (self.newest + 1) % n;
+        self.wheel_nm[self.newest] = *wheel_nm;
+        self.wheel_nm[(self.newest + n - self.delay) % n]
+    }
 }
 
 #[allow(clippy::large_enum_variant)] // built once
@@ -173,6 +209,8 @@ pub struct Estimator {
     /// The attitude filter's last output (angles, angle rates), held over
     /// ticks without a fresh IMU sample.
     last_attitude: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The torques allocated, for the one acting now.
+    torques: TorqueHistory,
 }
 
 /// The longest gap without IMU samples \[ticks\] that the next fresh sample
@@ -368,6 +406,7 @@ impl Estimator {
             decoupling_inv: s.decoupling.try_inverse(),
             imu_gap_ticks: 0,
             last_attitude: None,
+            torques: TorqueHistory::new(s.torque_delay_ticks),
         })
     }
 
@@ -386,8 +425,9 @@ impl Estimator {
     /// As [`update`](Self::update), with the wheel torques `wheel_nm` that
     /// the last tick allocated (after the motors' limit) \[N m\]: the
     /// accelerometer's compensation takes the IMU's acceleration from the
-    /// virtual torques that reached the wheels, M⁻¹·`wheel_nm` (a saturated
-    /// command would predict accelerations that do not happen), and so
+    /// virtual torques acting on the wheels, M⁻¹ times the allocation of
+    /// `torque_delay_ticks` ticks before (a saturated command, or one not
+    /// yet arrived, would predict accelerations that do not happen), and so
     /// does the ball filter's prediction.
     pub fn update_with_wheel_torques(
         &mut self,
@@ -395,8 +435,9 @@ impl Estimator {
         tau_virtual_nm: &Vector3<f64>,
         wheel_nm: &Vector3<f64>,
     ) -> StateVector {
+        let acting_nm = self.torques.push(wheel_nm);
         let tau_applied_nm = match self.decoupling_inv {
-            Some(m_inv) => m_inv * wheel_nm,
+            Some(m_inv) => m_inv * acting_nm,
             None => *tau_virtual_nm,
         };
         let gyro = if self.average_gyro {
