@@ -417,3 +417,94 @@ fn design_bode_draws_the_implemented_loop_to_nyquist() {
         "0 dB at {continuous} Hz"
     );
 }
+
+/// Issue 14, must-show 3's figures, for the thesis's cascade as it runs
+/// (since the estimators take the torque acting on the wheels, the leads'
+/// high-frequency gain no longer drives the motors to their limit): it
+/// meets requirements 1 and 2 on every implemented loop, its inverse step
+/// saturates for 0.135 s at most at a stretch (under 0.3 s), and in
+/// station keeping under the thesis's noise its RMS wheel torque is within
+/// 2× the LQR's (0.341 against 0.465 N m, seed 1). What it lacks is
+/// robustness to the FIR's delay (above: unstable with it).
+#[test]
+fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
+    use bbr_plant::sensors::profile::SensorProfile;
+    use bbr_robot::assemble::LoopChoices;
+    use bbr_robot::control_loop::ControllerKind;
+    use bbr_robot::estimator::EstimatorKind;
+    use bbr_sim::run::{SimSetup, run};
+    use bbr_sim::scenario::{Scenario, ScenarioKind};
+    let rows =
+        bbr_tools::design::implemented_check::check_siso(&model(), &SisoSpec::thesis(), &shipped())
+            .unwrap();
+    for r in &rows {
+        assert!(r.pass, "{} {}: {:?}", r.subject, r.quantity, r.value);
+    }
+    let c = config();
+    let limits = c.reference.limits().unwrap();
+    let go = |controller, estimator, profile: SensorProfile, noise: &str, kind| {
+        let setup = SimSetup {
+            params: c.robot_params().unwrap().model,
+            kinematics: Kinematics::Physical,
+            lqr: c.lqr.clone(),
+            choices: LoopChoices {
+                controller,
+                estimator,
+                ..LoopChoices::default()
+            },
+            profile,
+            noise_name: noise.into(),
+            seed: 1,
+            safety: bbr_robot::safety::SafetyLimits::default(),
+            reference: limits,
+        };
+        let sc = Scenario::new(kind, None, None, None, &limits).unwrap();
+        let (mut n, mut w2, mut stretch, mut longest) = (0.0f64, 0.0f64, 0usize, 0usize);
+        let s = run(&setup, &sc, |r| {
+            n += 1.0;
+            w2 += r.tau_applied_nm.iter().map(|w| w * w).sum::<f64>() / 3.0;
+            stretch = if r.saturated { stretch + 1 } else { 0 };
+            longest = longest.max(stretch);
+        })
+        .unwrap();
+        assert!(!s.fell);
+        ((w2 / n).sqrt(), longest as f64 / c.lqr.loop_rate_hz, s)
+    };
+    let (_, longest_s, step) = go(
+        ControllerKind::Siso,
+        EstimatorKind::Truth,
+        SensorProfile::off(),
+        "off",
+        ScenarioKind::InverseStep,
+    );
+    println!(
+        "SISO inverse step: saturated {longest_s:.3} s at most at a stretch, settles {:?}",
+        step.settling_time_s
+    );
+    assert!(longest_s < 0.3, "{longest_s} s");
+    assert!(step.settling_time_s.is_some());
+    let station = |controller| {
+        go(
+            controller,
+            EstimatorKind::Complementary,
+            SensorProfile::thesis(),
+            "thesis",
+            ScenarioKind::Station,
+        )
+        .0
+    };
+    let (siso, lqr) = (station(ControllerKind::Siso), station(ControllerKind::Lqr));
+    println!(
+        "station keeping, thesis noise: RMS wheel torque SISO {siso:.3} N m, LQR {lqr:.3} N m"
+    );
+    assert!(siso < 2.0 * lqr, "SISO {siso}, LQR {lqr}");
+    // README's figures, pinned from bbr (seed 1; no thesis figure).
+    assert_eq!(
+        [
+            format!("{longest_s:.3}"),
+            format!("{siso:.3}"),
+            format!("{lqr:.3}")
+        ],
+        ["0.135", "0.341", "0.465"]
+    );
+}
