@@ -15,11 +15,11 @@ pub enum DesignCommand {
     /// The five requirements of Sec. 4.2.1 for a controller; exit status 1 when one fails.
     Check(CheckArgs),
     /// A loop's Bode plot (SVG) and its numbers (CSV), with its margins.
-    Bode(BodeArgs),
+    Bode(LoopPictureArgs),
     /// The FIR torque filter of Sec. 5.1.2: its taps, magnitude and phase.
     Filter(FilterArgs),
     /// A loop's |S| and |T| with the bounds of requirements 2 and 3 (Fig. 4.3-4.5).
-    Sensitivity(SensitivityArgs),
+    Sensitivity(LoopPictureArgs),
     /// The LQR for several ρ: each inverse step overlaid, with its verdicts (Fig. 4.2).
     RhoSweep(RhoSweepArgs),
 }
@@ -138,9 +138,10 @@ pub struct LoopSelect {
     continuous: bool,
 }
 
-/// `bbr design bode` arguments.
+/// `bbr design bode` and `bbr design sensitivity` arguments: a loop and
+/// where its picture and numbers go.
 #[derive(Debug, Args)]
-pub struct BodeArgs {
+pub struct LoopPictureArgs {
     #[command(flatten)]
     select: LoopSelect,
     /// Write the picture here (SVG).
@@ -164,19 +165,6 @@ pub struct RhoSweepArgs {
     #[arg(long)]
     svg: Option<std::path::PathBuf>,
     /// Write the pitch of every run every 10 ms here (CSV, - for standard output).
-    #[arg(long)]
-    csv: Option<String>,
-}
-
-/// `bbr design sensitivity` arguments.
-#[derive(Debug, Args)]
-pub struct SensitivityArgs {
-    #[command(flatten)]
-    select: LoopSelect,
-    /// Write the picture here (SVG).
-    #[arg(long)]
-    svg: Option<std::path::PathBuf>,
-    /// Write the numbers here (CSV, - for standard output).
     #[arg(long)]
     csv: Option<String>,
 }
@@ -346,7 +334,7 @@ fn write_csv(csv: Option<&str>, text: &str) -> Result<()> {
     Ok(())
 }
 
-fn sensitivity(args: &SensitivityArgs) -> Result<ExitCode> {
+fn sensitivity(args: &LoopPictureArgs) -> Result<ExitCode> {
     use bbr_core::siso::design::Requirements;
     use bbr_tools::design::sensitivity_plot::{
         continuous_rows, discrete_rows, max_s_db_up_to, to_csv, write_svg,
@@ -423,7 +411,7 @@ fn rho_sweep(args: &RhoSweepArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn bode(args: &BodeArgs) -> Result<ExitCode> {
+fn bode(args: &LoopPictureArgs) -> Result<ExitCode> {
     use bbr_tools::design::bode_plot::{
         BodeMarkers, bode_rows, discrete_bode_rows, to_csv, write_svg,
     };
