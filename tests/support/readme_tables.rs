@@ -18,6 +18,7 @@ use bbr_plant::torque::decoupling_matrix;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::settings::SisoDesignKind;
 use bbr_sim::run::{SimSetup, run};
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::Summary;
@@ -45,6 +46,23 @@ fn sim(
     controller: ControllerKind,
     kinematics: Kinematics,
 ) -> Result<Run, String> {
+    sim_design(
+        config,
+        kind,
+        controller,
+        kinematics,
+        SisoDesignKind::default(),
+    )
+}
+
+/// A run on the true state without noise with the SISO cascade `design`.
+fn sim_design(
+    config: &Config,
+    kind: ScenarioKind,
+    controller: ControllerKind,
+    kinematics: Kinematics,
+    design: SisoDesignKind,
+) -> Result<Run, String> {
     sim_with(
         config,
         kind,
@@ -52,6 +70,7 @@ fn sim(
         kinematics,
         EstimatorKind::Truth,
         false,
+        design,
     )
 }
 
@@ -63,6 +82,7 @@ fn sim_with(
     kinematics: Kinematics,
     estimator: EstimatorKind,
     noisy: bool,
+    siso_design: SisoDesignKind,
 ) -> Result<Run, String> {
     let params = config.robot_params().map_err(|e| e.to_string())?.model;
     let limits = config.reference.limits().map_err(|e| e.to_string())?;
@@ -77,6 +97,7 @@ fn sim_with(
         lqr: config.lqr.clone(),
         choices: LoopChoices {
             controller,
+            siso_design,
             estimator,
             mpc: config.mpc.clone(),
             ..LoopChoices::default()
@@ -108,26 +129,29 @@ fn seconds(t: Option<f64>) -> String {
 }
 
 /// The simulator's table: the inverse step and the move for both
-/// controllers on both kinematics (true state, no noise, 3.75 N m).
+/// controllers on both kinematics, the SISO cascade as the thesis prints
+/// it and as bbr runs it by default (true state, no noise, 3.75 N m).
 fn simulator(config: &Config) -> Result<Table, String> {
+    let (printed, default) = (SisoDesignKind::Thesis, SisoDesignKind::Implementable);
     let columns = [
-        (ControllerKind::Lqr, Kinematics::Thesis),
-        (ControllerKind::Lqr, Kinematics::Physical),
-        (ControllerKind::Siso, Kinematics::Thesis),
-        (ControllerKind::Siso, Kinematics::Physical),
+        (ControllerKind::Lqr, Kinematics::Thesis, default),
+        (ControllerKind::Lqr, Kinematics::Physical, default),
+        (ControllerKind::Siso, Kinematics::Thesis, printed),
+        (ControllerKind::Siso, Kinematics::Physical, printed),
+        (ControllerKind::Siso, Kinematics::Physical, default),
     ];
     let mut step = Vec::new();
     let mut moves = Vec::new();
-    for (c, k) in columns {
-        step.push(sim(config, ScenarioKind::InverseStep, c, k)?);
-        moves.push(sim(config, ScenarioKind::Move, c, k)?);
+    for (c, k, d) in columns {
+        step.push(sim_design(config, ScenarioKind::InverseStep, c, k, d)?);
+        moves.push(sim_design(config, ScenarioKind::Move, c, k, d)?);
     }
     let row = |label: &str, thesis: &str, cells: Vec<String>| {
         format!("| {label} | {thesis} | {} |", cells.join(" | "))
     };
     let lines = [
-        "| scenario | thesis | LQR, thesis kin. | LQR, physical | SISO, thesis kin. | SISO, physical |".to_string(),
-        "| --- | --- | --- | --- | --- | --- |".to_string(),
+        "| scenario | thesis | LQR, thesis kin. | LQR, physical | SISO as printed, thesis kin. | SISO as printed, physical | SISO (default), physical |".to_string(),
+        "| --- | --- | --- | --- | --- | --- | --- |".to_string(),
         row(
             "inverse step 10°: settling (0.5°)",
             "LQR 3.5 s, SISO 2 s",
@@ -221,6 +245,7 @@ pub fn noise_matrix_runs(config: &Config) -> Result<Vec<MatrixRun>, String> {
                 Kinematics::Physical,
                 estimator,
                 true,
+                SisoDesignKind::default(),
             )?;
             runs.push(MatrixRun {
                 scenario,
@@ -309,10 +334,15 @@ pub fn current<'a>(readme: &'a str, name: &str) -> Result<&'a str, String> {
 pub fn splice(readme: &str, tables: &[Table]) -> Result<String, String> {
     let mut out = readme.to_string();
     for t in tables {
-        let old = current(&out, t.name)?;
-        let start = old.as_ptr() as usize - out.as_ptr() as usize;
-        let stop = start + old.len();
-        out.replace_range(start..stop, &t.markdown);
+        // The whole span between the markers, newlines and all: the table
+        // goes on lines of its own even where the span was empty.
+        current(&out, t.name)?;
+        let begin = begin_marker(t.name);
+        let start = out.find(&begin).map_or(0, |i| i + begin.len());
+        let stop = out[start..]
+            .find(&end_marker(t.name))
+            .map_or(out.len(), |i| i + start);
+        out.replace_range(start..stop, &format!("\n{}\n", t.markdown));
     }
     Ok(out)
 }

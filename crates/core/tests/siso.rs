@@ -812,3 +812,106 @@ fn reference_generator_at_the_loop_rate() {
     let [x, y] = p.sample(t_end);
     assert_eq!((x.position_m, y.position_m), (3.0, 1.0));
 }
+
+/// The x plane of the thesis's plants as a state space `(x_S, ψy, ẋ_S,
+/// ψ̇y)`: ψ̈y = 11.49 ψy + 3.544 τy and, from Eq. 4.27's
+/// (−0.8485 s² + 4.029)/s² per ψy, ẍ_S = c ψy + d τy with d = −0.8485 ·
+/// 3.544 and c = 4.029 + d · 11.49/3.544.
+fn x_plane_step(s: &mut [f64; 4], tau: f64, dt: f64) {
+    let (a, b) = (11.49, 3.544);
+    let d = -0.8485 * b;
+    let c = 4.029 + d * a / b;
+    // 0.1 ms substeps of semi-implicit Euler over the tick (the torque held).
+    let n = (dt / 1e-4).round() as usize;
+    let h = dt / n as f64;
+    for _ in 0..n {
+        s[2] += h * (c * s[1] + d * tau);
+        s[3] += h * (a * s[1] + b * tau);
+        s[0] += h * s[2];
+        s[1] += h * s[3];
+    }
+}
+
+/// The ball's position error after `seconds` of the SISO law `spec` on the
+/// thesis's x plane, holding x_S = 0 with a tilt estimate biased by
+/// `bias_rad` (the accelerometer's bias in the complementary filter).
+fn position_error_with_tilt_bias(spec: &SisoSpec, bias_rad: f64, seconds: f64) -> f64 {
+    use bbr_core::control::{ControlLaw, Reference, SisoLaw};
+    let dt = 0.005;
+    let mut law = SisoLaw::new(&design_siso(&plants(), spec).unwrap(), dt).unwrap();
+    let r = Reference {
+        state: Default::default(),
+        accel_m_s2: [0.0; 2],
+    };
+    let mut s = [0.0; 4];
+    for _ in 0..(seconds / dt).round() as usize {
+        let mut x = bbr_core::control::StateVector::zeros();
+        x[0] = s[0];
+        x[3] = s[1] + bias_rad;
+        x[8] = s[3];
+        let tau = law.update(&x, &r);
+        x_plane_step(&mut s, tau[1], dt);
+    }
+    s[0]
+}
+
+/// A constant tilt bias δ leaves the thesis's cascade off its reference by
+/// exactly δ / K_xS(0) (the attitude loop holds the measured tilt at its
+/// reference, so at rest the position controller must put out δ: 0.3° over
+/// 0.062 rad/m is 8.45 cm); the implementable design's integral takes the
+/// offset away, holding δ itself.
+#[test]
+fn the_position_integral_removes_the_offset_of_a_tilt_bias() {
+    let bias = 0.3f64.to_radians();
+    let thesis = position_error_with_tilt_bias(&SisoSpec::thesis(), bias, 120.0);
+    let expected = -bias / 0.062;
+    println!("thesis: {thesis:.5} m off (δ/k = {expected:.5} m)");
+    assert!(rel(thesis, expected) < 1e-3, "{thesis} vs {expected}");
+    let integral = position_error_with_tilt_bias(&SisoSpec::implementable(), bias, 120.0);
+    println!("implementable: {integral:.2e} m off");
+    assert!(integral.abs() < 1e-4, "{integral}");
+}
+
+/// The integral holds at most its bound however long the error lasts (its
+/// anti-windup), and a NaN error leaves it where it was.
+#[test]
+fn the_position_integral_is_bounded_and_survives_a_nan() {
+    use bbr_core::control::{ControlLaw, Reference, SisoLaw};
+    let spec = SisoSpec::implementable();
+    let max = spec.position_integral.unwrap().max_tilt_rad;
+    assert!((max.to_degrees() - 2.0).abs() < 1e-12);
+    let mut law = SisoLaw::new(&design_siso(&plants(), &spec).unwrap(), 0.005).unwrap();
+    let mut r = Reference {
+        state: Default::default(),
+        accel_m_s2: [0.0; 2],
+    };
+    r.state[0] = 5.0;
+    r.state[1] = -5.0;
+    let x = bbr_core::control::StateVector::zeros();
+    for _ in 0..20_000 {
+        law.update(&x, &r);
+    }
+    let [ix, iy] = law.integral_tilt_rad();
+    assert_eq!([ix, iy], [max, -max]);
+    let mut bad = x;
+    bad[0] = f64::NAN;
+    law.update(&bad, &r);
+    assert_eq!(law.integral_tilt_rad()[0], max);
+    law.reset();
+    assert_eq!(law.integral_tilt_rad(), [0.0, 0.0]);
+    // The thesis's design has none.
+    let thesis =
+        SisoLaw::new(&design_siso(&plants(), &SisoSpec::thesis()).unwrap(), 0.005).unwrap();
+    assert_eq!(thesis.integral_tilt_rad(), [0.0, 0.0]);
+}
+
+/// A bound beyond 5° (a wind-up, not a bias) is refused, naming it.
+#[test]
+fn an_integral_bound_beyond_5_degrees_is_refused() {
+    let mut spec = SisoSpec::implementable();
+    for bad in [6f64.to_radians(), f64::NAN, f64::INFINITY, 0.0, -0.01] {
+        spec.position_integral.as_mut().unwrap().max_tilt_rad = bad;
+        let e = design_siso(&plants(), &spec).unwrap_err().to_string();
+        assert!(e.contains("integral tilt bound"), "{bad}: {e}");
+    }
+}

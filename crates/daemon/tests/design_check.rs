@@ -104,6 +104,64 @@ fn physical_model_figures() {
     assert!(!siso.pass());
 }
 
+/// The implementable cascade's position loop, with its integral (0.02 Hz):
+/// requirement 1 and the modulus margin hold, continuous and as it runs;
+/// the integral costs 4.7° of phase margin and adds a downward gain margin
+/// (the loop gain now falls as 1/s³ at low frequency, conditionally
+/// stable). The implemented figures agree with the continuous ones within
+/// 0.1 (the loop's discrete parts act far above 0.24 Hz). Pinned from bbr
+/// (no thesis figure: the thesis has no integral).
+#[test]
+fn the_implementable_position_loop_s_margins() {
+    use bbr_tools::design::implemented::{GyroAverage, Implementation};
+    let m = model(Kinematics::Physical);
+    let figures = |spec: &SisoSpec| {
+        let (r, _) = check_siso(&m, spec, 3.75).unwrap();
+        let pm = value(&r, 1, "SISO position loop", "phase margin");
+        let mm = value(&r, 1, "SISO position loop", "modulus margin");
+        let down = value(&r, 1, "SISO position loop", "gain margin (gain decrease)");
+        for row in r.rows.iter().filter(|r| r.subject == "SISO position loop") {
+            assert!(row.pass, "{} {:?}", row.quantity, row.value);
+        }
+        (pm, mm, down)
+    };
+    let (pm, mm, down) = figures(&SisoSpec::implementable());
+    let (pm_thesis, _, down_thesis) = figures(&SisoSpec::thesis());
+    assert!(down_thesis.is_infinite());
+    assert_eq!(
+        [
+            format!("{pm:.1}"),
+            format!("{pm_thesis:.1}"),
+            format!("{mm:.3}"),
+            format!("{down:.1}")
+        ],
+        ["43.9", "48.6", "0.548", "22.3"]
+    );
+    let imp = Implementation {
+        dt_s: 0.005,
+        delay_ticks: 1,
+        gyro_average: Some(GyroAverage {
+            raw_rate_hz: 760.0,
+            samples: 4,
+        }),
+        torque_fir: None,
+        gamma: 0.99,
+    };
+    let rows =
+        bbr_tools::design::implemented_check::check_siso(&m, &SisoSpec::implementable(), &imp)
+            .unwrap();
+    let at = |q: &str| {
+        rows.iter()
+            .find(|r| r.subject.starts_with("SISO position") && r.quantity.starts_with(q))
+            .unwrap()
+            .value
+            .unwrap()
+    };
+    assert!((at("phase margin") - pm).abs() < 0.1);
+    assert!((at("modulus margin") - mm).abs() < 0.01);
+    assert!((at("gain margin (gain decrease)") - down).abs() < 0.1);
+}
+
 #[test]
 fn design_check_prints_both_and_exits_1_when_one_fails() {
     let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
@@ -113,7 +171,7 @@ fn design_check_prints_both_and_exits_1_when_one_fails() {
     assert_eq!(out.status.code(), Some(1));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("LQR controller, physical kinematics"));
-    assert!(text.contains("SISO controller, physical kinematics"));
+    assert!(text.contains("SISO controller (implementable design), physical kinematics"));
     let out = Command::new(env!("CARGO_BIN_EXE_bbr"))
         .args([
             "design",
@@ -128,7 +186,23 @@ fn design_check_prints_both_and_exits_1_when_one_fails() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v[0]["controller"], "siso");
+    assert_eq!(v[0]["design"], "implementable");
     assert!(v[0]["rows"].as_array().unwrap().len() > 10);
+    // The thesis's cascade as printed, on request; a name that is none is
+    // refused naming the flag.
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_bbr"))
+            .args(["design", "check", "--controller", "siso", "--json"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--siso-design", "thesis"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v[0]["design"], "thesis");
+    let out = run(&["--siso-design", "printed"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--siso-design"));
 }
 
 #[test]

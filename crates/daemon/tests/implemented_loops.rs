@@ -67,6 +67,14 @@ fn all_loops(imp: &Implementation) -> Vec<(String, DiscreteLoop)> {
             .into_iter()
             .map(|(s, l, _)| (s, l)),
     );
+    // The implementable cascade differs in its position loop alone.
+    v.extend(
+        siso_loops(&m, &SisoSpec::implementable(), imp)
+            .unwrap()
+            .into_iter()
+            .filter(|(s, _, _)| s.starts_with("SISO position"))
+            .map(|(s, l, _)| (format!("{s} (implementable design)"), l)),
+    );
     v
 }
 
@@ -418,16 +426,26 @@ fn design_bode_draws_the_implemented_loop_to_nyquist() {
     );
 }
 
-/// Issue 14, must-show 3's figures, for the thesis's cascade as it runs
-/// (since the estimators take the torque acting on the wheels, the leads'
-/// high-frequency gain no longer drives the motors to their limit): it
-/// meets requirements 1 and 2 on every implemented loop, its inverse step
-/// saturates for 0.135 s at most at a stretch (under 0.3 s), and in
-/// station keeping under the thesis's noise its RMS wheel torque is within
-/// 2× the LQR's (0.341 against 0.465 N m, seed 1). What it lacks is
-/// robustness to the FIR's delay (above: unstable with it).
+/// Issue 14, must-show 3, for the implementable cascade that bbr runs by
+/// default and for the thesis's as printed (since the estimators take the
+/// torque acting on the wheels, the leads' high-frequency gain no longer
+/// drives the motors to their limit): each meets requirements 1 and 2 on
+/// every implemented loop, its inverse step saturates for 0.135 s at most
+/// at a stretch (under 0.3 s), and in station keeping under the thesis's
+/// noise its RMS wheel torque is within 2× the LQR's (seed 1). What both
+/// lack is robustness to the FIR's delay (above: unstable with it).
 #[test]
-fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
+fn the_implementable_and_the_thesis_cascade_meet_must_show_3_as_they_run() {
+    use bbr_robot::settings::SisoDesignKind;
+    for (design, pins) in [
+        (SisoDesignKind::Implementable, ["0.135", "0.341", "0.465"]),
+        (SisoDesignKind::Thesis, ["0.135", "0.341", "0.465"]),
+    ] {
+        must_show_3(design, pins);
+    }
+}
+
+fn must_show_3(design: bbr_robot::settings::SisoDesignKind, pins: [&str; 3]) {
     use bbr_plant::sensors::profile::SensorProfile;
     use bbr_robot::assemble::LoopChoices;
     use bbr_robot::control_loop::ControllerKind;
@@ -435,8 +453,9 @@ fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
     use bbr_sim::run::{SimSetup, run};
     use bbr_sim::scenario::{Scenario, ScenarioKind};
     let rows =
-        bbr_tools::design::implemented_check::check_siso(&model(), &SisoSpec::thesis(), &shipped())
+        bbr_tools::design::implemented_check::check_siso(&model(), &design.spec(), &shipped())
             .unwrap();
+    assert!(rows.len() >= 15, "{}", rows.len());
     for r in &rows {
         assert!(r.pass, "{} {}: {:?}", r.subject, r.quantity, r.value);
     }
@@ -450,6 +469,7 @@ fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
             choices: LoopChoices {
                 controller,
                 estimator,
+                siso_design: design,
                 ..LoopChoices::default()
             },
             profile,
@@ -478,7 +498,8 @@ fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
         ScenarioKind::InverseStep,
     );
     println!(
-        "SISO inverse step: saturated {longest_s:.3} s at most at a stretch, settles {:?}",
+        "{} SISO inverse step: saturated {longest_s:.3} s at most at a stretch, settles {:?}",
+        design.name(),
         step.settling_time_s
     );
     assert!(longest_s < 0.3, "{longest_s} s");
@@ -495,7 +516,8 @@ fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
     };
     let (siso, lqr) = (station(ControllerKind::Siso), station(ControllerKind::Lqr));
     println!(
-        "station keeping, thesis noise: RMS wheel torque SISO {siso:.3} N m, LQR {lqr:.3} N m"
+        "{} station keeping, thesis noise: RMS wheel torque SISO {siso:.3} N m, LQR {lqr:.3} N m",
+        design.name()
     );
     assert!(siso < 2.0 * lqr, "SISO {siso}, LQR {lqr}");
     // README's figures, pinned from bbr (seed 1; no thesis figure).
@@ -505,6 +527,130 @@ fn the_thesis_cascade_meets_must_show_3_as_it_runs() {
             format!("{siso:.3}"),
             format!("{lqr:.3}")
         ],
-        ["0.135", "0.341", "0.465"]
+        pins,
+        "{}",
+        design.name()
+    );
+}
+
+/// The torque-noise budget that `bbr design check` prints (N m of RMS
+/// torque per rad/s of white noise on the tick's gyro rate, from the
+/// discrete Lyapunov equation of the assembled loop) against Parseval's
+/// theorem on the product of the blocks: the gyro's noise n reaches the
+/// command through the complementary filter and the rate gain,
+/// N(z) = −(k_ψ γT/(1 − γz⁻¹) + k_ω), and the applied torque is
+/// z^(−d) H(z) N(z) n / (1 + L(z)); its variance is
+/// (1/π) ∫₀^π |·|² dθ.
+#[test]
+fn the_torque_noise_budget_is_parseval_on_the_blocks() {
+    let m = model();
+    let gains = design_lqr(&m, &config().lqr).unwrap();
+    let p = m.params();
+    let dec = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let k = dec.try_inverse().unwrap() * gains.k_discrete;
+    let (kpsi, kw) = (k[(0, 2)], k[(0, 7)]);
+    for imp in [shipped(), with_fir(1)] {
+        let loops = lqr_loops(&m, &config().lqr, &imp).unwrap();
+        let budget = loops[0].1.torque_noise_per_gyro().unwrap();
+        let t = imp.dt_s;
+        let nyq = 0.5 / t;
+        let points = 20_000;
+        let mut sum = 0.0;
+        for i in 0..=points {
+            let f = nyq * i as f64 / points as f64;
+            let z = Complex::from_polar(1.0, 2.0 * PI * f * t);
+            let l = lqr_pitch_loop_by_blocks(&imp, f.max(1e-9));
+            let n = -(Complex::new(kpsi * imp.gamma * t, 0.0)
+                / (Complex::new(1.0, 0.0) - Complex::new(imp.gamma, 0.0) / z)
+                + Complex::new(kw, 0.0));
+            let taps = imp.torque_fir.clone().unwrap_or_else(|| vec![1.0]);
+            let mut h = Complex::new(0.0, 0.0);
+            for (j, tap) in taps.iter().enumerate() {
+                h += Complex::new(*tap, 0.0) * z.powi(-(j as i32));
+            }
+            let path = h * z.powi(-(imp.delay_ticks as i32));
+            let w = if i == 0 || i == points { 0.5 } else { 1.0 };
+            sum += w * (path * n / (Complex::new(1.0, 0.0) + l)).norm_sqr();
+        }
+        let parseval = (sum / points as f64).sqrt();
+        println!(
+            "{}: budget {budget:.4} N m/(rad/s), Parseval {parseval:.4}",
+            imp.describe()
+        );
+        assert!(
+            (budget - parseval).abs() < 1e-4 * parseval,
+            "{budget} vs {parseval}"
+        );
+    }
+    // README's figures, pinned from bbr (no thesis figure): the LQR's
+    // pitch input against the SISO cascade's pitch loop.
+    let shipped_loops = all_loops(&shipped());
+    let find = |s: &str| {
+        shipped_loops
+            .iter()
+            .find(|(n, _)| n.starts_with(s))
+            .unwrap()
+            .1
+            .torque_noise_per_gyro()
+            .unwrap()
+    };
+    assert_eq!(
+        [
+            format!("{:.1}", find("LQR pitch input")),
+            format!("{:.1}", find("SISO pitch loop"))
+        ],
+        ["22.2", "16.0"]
+    );
+}
+
+/// Why the implementable cascade keeps the thesis's leads without a
+/// roll-off: the loop as it runs has no phase to give. Requirement 2 holds
+/// the pitch crossover near 11.4 Hz, where one tick of delay and the gyro
+/// average take 29° of the lead's 62°; a first-order roll-off at 60 Hz
+/// costs atan(11.4/60) = 10.8° more, and the implemented loop misses
+/// requirement 1 (phase margin 22.4°, gain margin 4.0 dB).
+#[test]
+fn a_roll_off_on_the_thesis_lead_breaks_requirement_1_as_it_runs() {
+    use bbr_core::lti::tustin::{Prewarp, tustin_state_space};
+    use bbr_core::siso::design::design_siso;
+    use bbr_core::siso::position::first_order_lowpass;
+    use bbr_tools::design::implemented::{Block, Plant, assemble};
+    let m = model();
+    let design = design_siso(
+        &bbr_robot::assemble::siso_plants(&m).unwrap(),
+        &SisoSpec::implementable(),
+    )
+    .unwrap();
+    let lin = LinearModel::upright(&m).unwrap();
+    let p = m.params();
+    let plane = Plane::y(&lin, &decoupling_matrix(p.alpha_rad, p.beta_rad));
+    let imp = shipped();
+    let rolled = design
+        .pitch
+        .transfer_function()
+        .series(&first_order_lowpass(60.0).unwrap());
+    let block = tustin_state_space::<2>(&rolled, imp.dt_s, Prewarp::AtHz(9.0)).unwrap();
+    let l = assemble(
+        &Plant::tilt(plane),
+        &Block::plane_tilt_compensator(&block, &imp),
+        &imp,
+    )
+    .unwrap();
+    let mg = l.margins();
+    println!(
+        "thesis lead with a 60 Hz roll-off, as it runs: PM {:.1} deg at {:.2} Hz, GM {:.2} dB",
+        mg.phase_margin_deg,
+        mg.crossover_hz.unwrap(),
+        mg.gain_increase_db().unwrap()
+    );
+    assert!(mg.closed_loop_stable);
+    assert!(mg.phase_margin_deg < 30.0);
+    assert!(mg.gain_increase_db().unwrap() < 6.0);
+    assert_eq!(
+        [
+            format!("{:.1}", mg.phase_margin_deg),
+            format!("{:.1}", mg.gain_increase_db().unwrap())
+        ],
+        ["22.4", "4.0"]
     );
 }

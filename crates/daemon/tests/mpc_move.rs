@@ -197,11 +197,11 @@ fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
 
 /// README, "The MPC": under the same noise clarabel's plans (planner
 /// thread, made in their tick on the simulated clock) arrive in 4.34 s,
-/// and the SISO cascade never settles: 9 cm off at the end (the
-/// accelerometer's bias leans it, and its position loop has no integral),
-/// a wheel at its limit in 0.1% of the ticks. Pinned from bbr, seed 1.
+/// and the SISO cascade (the implementable one, with its position
+/// integral) in 8.86 s, a wheel at its limit in 0.1% of the ticks. Pinned
+/// from bbr, seed 1.
 #[test]
-fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
+fn under_the_thesis_noise_clarabel_and_the_siso_cascade_arrive() {
     let mut config = Config::load_or_embedded(None).unwrap();
     config.mpc.solver = bbr_core::mpc::MpcSolverKind::Clarabel;
     config.mpc.planner = bbr_robot::mpc::MpcPlacement::Thread;
@@ -231,8 +231,14 @@ fn under_the_thesis_noise_clarabel_arrives_and_the_siso_cascade_does_not() {
         siso.summary.position_settling_time_s, siso.summary.saturated_fraction
     );
     assert!(!siso.summary.fell);
-    assert_eq!(siso.summary.position_settling_time_s, None);
-    assert_eq!(format!("{:.0}", error_m * 100.0), "9");
+    assert!(error_m < 0.079, "{error_m} m: beyond 2.5% of the move");
+    assert_eq!(
+        siso.summary
+            .position_settling_time_s
+            .map(|t| format!("{t:.2}"))
+            .as_deref(),
+        Some("8.86")
+    );
     assert_eq!(
         format!("{:.1}", siso.summary.saturated_fraction * 100.0),
         "0.1"

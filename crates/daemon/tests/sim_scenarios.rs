@@ -7,6 +7,7 @@ use bbr_plant::sensors::profile::SensorProfile;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::settings::SisoDesignKind;
 use bbr_sim::run::{SimSetup, run};
 use bbr_sim::scenario::{Scenario, ScenarioKind};
 use bbr_sim::summary::Summary;
@@ -83,13 +84,23 @@ fn inverse_step() {
         // SISO settles faster than the thesis's "about 2 s" (E27): its figure
         // is of the unsaturated cascade with a pitch-reference step (the
         // linear check gives 2.7 s); here the motors saturate and the lead's
-        // high-frequency gain brings the body back in about a second.
-        let siso = sim(&setup(ControllerKind::Siso, kin), &sc);
+        // high-frequency gain brings the body back in about a second. The
+        // thesis's cascade as printed reproduces its figure; the
+        // implementable one (with the position integral) on the physical
+        // model is below.
+        let mut printed = setup(ControllerKind::Siso, kin);
+        printed.choices.siso_design = SisoDesignKind::Thesis;
+        let siso = sim(&printed, &sc);
         let t = siso.settling_time_s.unwrap();
         assert!((t - siso_expected).abs() < 0.0025, "SISO {kin:?}: {t}");
         assert!(!siso.fell);
         assert!(siso.peak_torque_nm.iter().all(|&p| p <= 3.75 + 1e-12));
     }
+    // The default cascade: its integral leans the body a little longer to
+    // bring the ball back (pinned from bbr, README's simulator table).
+    let siso = sim(&setup(ControllerKind::Siso, Kinematics::Physical), &sc);
+    let t = siso.settling_time_s.unwrap();
+    assert!((t - 0.885).abs() < 0.0025, "implementable SISO: {t}");
 }
 
 /// Must-show 2: The move from (0, 0) to (3, 1): within 2.5% in at most 6.5 s with the

@@ -23,6 +23,7 @@ use bbr_plant::sensors::profile::SensorProfile;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::settings::SisoDesignKind;
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -107,6 +108,9 @@ pub struct LogHeader {
 #[serde(deny_unknown_fields)]
 struct ChoicesJson {
     controller: ControllerKind,
+    /// The SISO cascade; a log from before the field ran the thesis's.
+    #[serde(default = "thesis_siso")]
+    siso_design: SisoDesignKind,
     estimator: EstimatorKind,
     torque_filter: bool,
     average_gyro: bool,
@@ -122,10 +126,15 @@ struct ChoicesJson {
     max_torque_nm: f64,
 }
 
+fn thesis_siso() -> SisoDesignKind {
+    SisoDesignKind::Thesis
+}
+
 impl From<&LoopChoices> for ChoicesJson {
     fn from(c: &LoopChoices) -> Self {
         Self {
             controller: c.controller,
+            siso_design: c.siso_design,
             estimator: c.estimator,
             torque_filter: c.torque_filter,
             average_gyro: c.average_gyro,
@@ -163,6 +172,7 @@ impl ChoicesJson {
         };
         Ok(LoopChoices {
             controller: self.controller,
+            siso_design: self.siso_design,
             estimator: self.estimator,
             torque_filter: self.torque_filter,
             average_gyro: self.average_gyro,
@@ -356,6 +366,7 @@ mod tests {
             LoopChoices::default(),
             LoopChoices {
                 controller: ControllerKind::Siso,
+                siso_design: SisoDesignKind::Thesis,
                 estimator: EstimatorKind::Kalman,
                 torque_filter: true,
                 average_gyro: false,

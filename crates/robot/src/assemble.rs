@@ -8,6 +8,7 @@ use super::estimator::{
 use super::mpc::{InlinePlanner, MpcConfig, MpcPlacement, MpcTracker, PlanSource, planner_for};
 use super::reference_plan::ReferencePlan;
 use super::safety::{Safety, SafetyLimits};
+use super::settings::SisoDesignKind;
 use super::supervisor::Supervisor;
 use crate::lqr_design::{LqrConfig, design as design_lqr};
 use bbr_core::control::{Allocation, AllocationMethod, LqrLaw, SisoLaw};
@@ -25,6 +26,8 @@ use nalgebra::SMatrix;
 pub struct LoopChoices {
     /// The controller.
     pub controller: ControllerKind,
+    /// Which SISO cascade (`[controller] siso_design`).
+    pub siso_design: SisoDesignKind,
     /// The estimator.
     pub estimator: EstimatorKind,
     /// The FIR torque filter of Sec. 5.1.2 on or off.
@@ -54,6 +57,7 @@ impl Default for LoopChoices {
     fn default() -> Self {
         Self {
             controller: ControllerKind::Lqr,
+            siso_design: SisoDesignKind::default(),
             estimator: EstimatorKind::Complementary,
             torque_filter: false,
             average_gyro: true,
@@ -68,12 +72,15 @@ impl Default for LoopChoices {
     }
 }
 
-/// The thesis's SISO design (Sec. 4.4) for these plants, with the
+/// The SISO design `kind` (Sec. 4.4) for these plants, with the
 /// feedforward gain set to the inverse of the low-frequency gain of
 /// ψ → x_S (the thesis tuned 0.25 by hand for its plant, whose gain is
 /// 1/4.029 = 0.248; on the physical plant the same rule gives 0.146).
-pub fn siso_spec_for(plants: &bbr_core::siso::design::SisoPlants) -> SisoSpec {
-    let mut spec = SisoSpec::thesis();
+pub fn siso_spec_for(
+    plants: &bbr_core::siso::design::SisoPlants,
+    kind: SisoDesignKind,
+) -> SisoSpec {
+    let mut spec = kind.spec();
     let num = plants.angle_to_position.num().coeffs();
     let k_lf = num[num.len() - 1];
     if k_lf.is_finite() && k_lf.abs() > 1e-9 {
@@ -143,7 +150,7 @@ pub fn build_law(
         ControllerKind::Lqr => Law::Lqr(lqr_law(model, lqr, choices)?),
         ControllerKind::Siso => {
             let plants = siso_plants(model)?;
-            let design = design_siso(&plants, &siso_spec_for(&plants))?;
+            let design = design_siso(&plants, &siso_spec_for(&plants, choices.siso_design))?;
             Law::Siso(Box::new(SisoLaw::new(&design, 1.0 / lqr.loop_rate_hz)?))
         }
         ControllerKind::Mpc => {

@@ -31,12 +31,45 @@ pub enum AllocationKind {
     Qp,
 }
 
+/// Which SISO cascade runs (issue 14).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum SisoDesignKind {
+    /// The thesis's cascade with an integral on the position controllers
+    /// ([`bbr_core::siso::design::SisoSpec::implementable`]).
+    #[default]
+    Implementable,
+    /// The thesis's cascade as printed (Sec. 4.4), to reproduce its figures.
+    Thesis,
+}
+
+impl SisoDesignKind {
+    /// The design's parameters.
+    pub fn spec(self) -> bbr_core::siso::design::SisoSpec {
+        match self {
+            Self::Implementable => bbr_core::siso::design::SisoSpec::implementable(),
+            Self::Thesis => bbr_core::siso::design::SisoSpec::thesis(),
+        }
+    }
+
+    /// The name in the config and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Implementable => "implementable",
+            Self::Thesis => "thesis",
+        }
+    }
+}
+
 /// `[controller]`: what runs in the loop.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSection {
     /// The controller at start (`lqr`, `siso`, `none`).
     pub kind: ControllerKind,
+    /// The SISO cascade (`implementable`, `thesis`).
+    pub siso_design: SisoDesignKind,
     /// The estimator (`complementary`, `kalman`; `truth` only in simulation).
     pub estimator: EstimatorKind,
     /// LQR gains from `bbr gains --out`, checked against the parameters'
@@ -68,6 +101,7 @@ impl Default for ControllerSection {
     fn default() -> Self {
         Self {
             kind: ControllerKind::Lqr,
+            siso_design: SisoDesignKind::Implementable,
             estimator: EstimatorKind::Complementary,
             gains_file: None,
             torque_filter: false,

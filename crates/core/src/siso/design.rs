@@ -6,8 +6,8 @@
 
 use super::lead::{GainSign, LeadCompensator, LeadError, design_lead};
 use super::position::{
-    Feedforward, PositionController, PositionError, inner_closed_loop, position_plant,
-    smallest_rhp_zero_hz,
+    Feedforward, PositionController, PositionError, PositionIntegral, inner_closed_loop,
+    position_plant, smallest_rhp_zero_hz,
 };
 use crate::lti::freq::{
     FreqError, FrequencyGrid, Margins, Peak, margins, max_complementary_above,
@@ -133,6 +133,9 @@ pub struct SisoSpec {
     pub yaw_gain: GainRule,
     /// The position controller.
     pub position: PositionSpec,
+    /// The integral action on the position controller (bbr's addition;
+    /// `None` in the thesis's design).
+    pub position_integral: Option<PositionIntegral>,
     /// The position feedforward (Eq. 4.35).
     pub feedforward: Feedforward,
 }
@@ -148,11 +151,33 @@ impl SisoSpec {
             pitch_gain: GainRule::Fixed(-226.0),
             yaw_gain: GainRule::Fixed(30.15),
             position: PositionSpec::thesis_k2(),
+            position_integral: None,
             feedforward: Feedforward {
                 gain: 0.25,
                 natural_hz: 0.15,
                 damping: 0.5f64.sqrt(),
             },
+        }
+    }
+
+    /// The cascade that bbr runs by default (issue 14): the thesis's design
+    /// and an integral on the position controller
+    /// ([`PositionIntegral::implementable`]), which the noisy robot needs:
+    /// with the accelerometer's bias in the complementary filter's tilt the
+    /// thesis's cascade holds the ball 9 cm off its reference.
+    ///
+    /// The attitude leads are the thesis's. The loop that runs leaves them
+    /// no phase to give: on the physical plant the implemented pitch loop
+    /// (one tick of delay, the gyro average) has 32.5° of phase margin at
+    /// 11.4 Hz, and requirement 2 (−14 dB up to 2 Hz) holds the crossover
+    /// there; a first-order roll-off at 60 Hz costs 10° and the loop fails
+    /// requirement 1 (`crates/daemon/tests/implemented_loops.rs`). The
+    /// torque noise is judged by its budget instead (`bbr design check`:
+    /// the RMS torque per unit of gyro noise).
+    pub fn implementable() -> Self {
+        Self {
+            position_integral: Some(PositionIntegral::implementable()),
+            ..Self::thesis()
         }
     }
 
@@ -188,8 +213,11 @@ pub struct SisoDesign {
     pub position_plant: TransferFunction,
     /// The position controller's parameters, with the low-pass resolved to Hz.
     pub position: PositionController,
-    /// K_xS (Eq. 4.34).
+    /// K_xS (Eq. 4.34), times the integral's `(s + 2π f_i)/s` when the
+    /// design has one.
     pub position_controller: TransferFunction,
+    /// The integral action, if any.
+    pub position_integral: Option<PositionIntegral>,
     /// The position loop gain `P_xS K_xS`.
     pub position_loop: TransferFunction,
     /// The feedforward (Eq. 4.35).
@@ -248,7 +276,12 @@ pub fn design_siso(plants: &SisoPlants, spec: &SisoSpec) -> Result<SisoDesign, D
         lead_zero_hz: spec.position.lead_zero_hz,
         lead_pole_hz: spec.position.lead_pole_hz,
     };
-    let position_controller = position.transfer_function()?;
+    let position_controller = match &spec.position_integral {
+        Some(i) => position
+            .transfer_function()?
+            .series(&i.transfer_function()?),
+        None => position.transfer_function()?,
+    };
     let position_loop = position_plant.series(&position_controller);
     // Refuse a bad feedforward now rather than in the loop.
     spec.feedforward.from_position()?;
@@ -263,6 +296,7 @@ pub fn design_siso(plants: &SisoPlants, spec: &SisoSpec) -> Result<SisoDesign, D
         position_plant,
         position,
         position_controller,
+        position_integral: spec.position_integral,
         position_loop,
         feedforward: spec.feedforward,
     })

@@ -122,6 +122,55 @@ impl PositionController {
     }
 }
 
+/// The integral action that bbr adds to the thesis's position controller
+/// (issue 14): `K_xS (1 + 2π f_i/s)`, so that a constant bias of the tilt
+/// estimate (the accelerometer's) does not leave the ball off its
+/// reference, and a bound on the tilt reference the integral may hold (its
+/// anti-windup: a bias is a fraction of a degree; a larger integral is a
+/// wind-up, not a bias).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionIntegral {
+    /// The integral's corner `f_i`, Hz (well below the position loop's
+    /// 0.24 Hz crossover).
+    pub corner_hz: f64,
+    /// The most tilt reference the integral may hold \[rad\].
+    pub max_tilt_rad: f64,
+}
+
+/// The largest [`PositionIntegral::max_tilt_rad`] a design accepts: 5°.
+pub const MAX_INTEGRAL_TILT_RAD: f64 = 5.0 * PI / 180.0;
+
+impl PositionIntegral {
+    /// bbr's choice: a corner at 0.02 Hz (a twelfth of the crossover: the
+    /// phase margin falls from 48.6° to 43.9° and the modulus margin from
+    /// 0.558 to 0.548 on the physical plant) holding at most 2°.
+    pub fn implementable() -> Self {
+        Self {
+            corner_hz: 0.02,
+            max_tilt_rad: 2.0 * PI / 180.0,
+        }
+    }
+
+    /// `(s + 2π f_i)/s`, after checking the corner and the bound.
+    pub fn transfer_function(&self) -> Result<TransferFunction, PositionError> {
+        let f = check_hz("integral corner", self.corner_hz)?;
+        if !(self.max_tilt_rad.is_finite()
+            && self.max_tilt_rad > 0.0
+            && self.max_tilt_rad <= MAX_INTEGRAL_TILT_RAD)
+        {
+            return Err(PositionError::InvalidParameter {
+                name: "integral tilt bound [rad]",
+                value: self.max_tilt_rad,
+                rule: "must lie in (0, 5 deg]",
+            });
+        }
+        Ok(TransferFunction::try_new(
+            Polynomial::new(vec![1.0, 2.0 * PI * f]),
+            Polynomial::new(vec![1.0, 0.0]),
+        )?)
+    }
+}
+
 /// The inner closed loop `T = P K/(1 + P K)` (`T_ψy` of Eq. 4.26): from the
 /// angle reference to the angle.
 pub fn inner_closed_loop(

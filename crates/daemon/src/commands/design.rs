@@ -2,7 +2,7 @@
 
 use super::model::ModelArgs;
 use anyhow::Result;
-use bbr_core::siso::design::SisoSpec;
+use bbr_robot::settings::SisoDesignKind;
 use bbr_tools::design::check::{Report, check_lqr, check_siso};
 use bbr_tools::design::implemented::{GyroAverage, Implementation};
 use bbr_tools::design::implemented_check;
@@ -136,6 +136,10 @@ pub struct LoopSelect {
     /// filtered, to the Nyquist frequency).
     #[arg(long)]
     continuous: bool,
+    /// The SISO cascade (default: the config's `[controller]
+    /// siso_design`, shipped `implementable`).
+    #[arg(long, value_enum)]
+    siso_design: Option<SisoDesignKind>,
 }
 
 /// `bbr design bode` and `bbr design sensitivity` arguments: a loop and
@@ -197,6 +201,16 @@ pub struct CheckArgs {
     /// computation_delay_ticks`, the gyro average and the FIR when enabled).
     #[arg(long)]
     continuous: bool,
+    /// The SISO cascade (default: the config's `[controller]
+    /// siso_design`, shipped `implementable`; `thesis` for Sec. 4.4 as
+    /// printed).
+    #[arg(long, value_enum)]
+    siso_design: Option<SisoDesignKind>,
+}
+
+/// The SISO design `arg` names, or the config's.
+fn siso_design(loaded: &super::model::Loaded, arg: Option<SisoDesignKind>) -> SisoDesignKind {
+    arg.unwrap_or(loaded.config.controller.siso_design)
 }
 
 /// How the configured loop runs, for the implemented loops' check: the
@@ -225,8 +239,11 @@ fn implementation(config: &crate::config::Config) -> Result<Implementation> {
 
 fn print_report(r: &Report) {
     println!(
-        "{} controller, {} kinematics: {}",
+        "{} controller{}, {} kinematics: {}",
         r.controller.to_uppercase(),
+        r.design
+            .as_ref()
+            .map_or(String::new(), |d| format!(" ({d} design)")),
         r.kinematics,
         if r.pass() {
             "all requirements met"
@@ -265,7 +282,10 @@ enum Chosen {
     /// The thesis's continuous loop gain.
     Continuous(bbr_core::TransferFunction),
     /// The loop as implemented, and how.
-    Implemented(bbr_tools::design::implemented::DiscreteLoop, Implementation),
+    Implemented(
+        Box<bbr_tools::design::implemented::DiscreteLoop>,
+        Implementation,
+    ),
 }
 
 fn choose(sel: &LoopSelect) -> Result<(super::model::Loaded, Chosen)> {
@@ -285,7 +305,11 @@ fn choose(sel: &LoopSelect) -> Result<(super::model::Loaded, Chosen)> {
         Chosen::Continuous(match sel.controller {
             OneControllerArg::Lqr => lqr_loop(&loaded.model, &loaded.config.lqr, which)?
                 .ok_or_else(|| anyhow::anyhow!("no such LQR loop"))?,
-            OneControllerArg::Siso => siso_loop(&loaded.model, &SisoSpec::thesis(), which)?,
+            OneControllerArg::Siso => siso_loop(
+                &loaded.model,
+                &siso_design(&loaded, sel.siso_design).spec(),
+                which,
+            )?,
         })
     } else {
         let imp = implementation(&loaded.config)?;
@@ -293,12 +317,14 @@ fn choose(sel: &LoopSelect) -> Result<(super::model::Loaded, Chosen)> {
             OneControllerArg::Lqr => {
                 implemented_check::lqr_loops(&loaded.model, &loaded.config.lqr, &imp)?
             }
-            OneControllerArg::Siso => {
-                implemented_check::siso_loops(&loaded.model, &SisoSpec::thesis(), &imp)?
-                    .into_iter()
-                    .map(|(s, l, _)| (s, l))
-                    .collect()
-            }
+            OneControllerArg::Siso => implemented_check::siso_loops(
+                &loaded.model,
+                &siso_design(&loaded, sel.siso_design).spec(),
+                &imp,
+            )?
+            .into_iter()
+            .map(|(s, l, _)| (s, l))
+            .collect(),
         };
         let key = match which {
             LoopName::Pitch => "pitch",
@@ -309,7 +335,7 @@ fn choose(sel: &LoopSelect) -> Result<(super::model::Loaded, Chosen)> {
             .into_iter()
             .find(|(s, _)| s.contains(key))
             .ok_or_else(|| anyhow::anyhow!("no implemented {key} loop"))?;
-        Chosen::Implemented(l, imp)
+        Chosen::Implemented(Box::new(l), imp)
     };
     Ok((loaded, chosen))
 }
@@ -544,8 +570,10 @@ pub fn run(cmd: &DesignCommand) -> Result<ExitCode> {
                 reports.push(r);
             }
             if args.controller != ControllerArg::Lqr {
-                let spec = SisoSpec::thesis();
+                let design = siso_design(&loaded, args.siso_design);
+                let spec = design.spec();
                 let mut r = check_siso(&loaded.model, &spec, loaded.config.motors.max_torque_nm)?.0;
+                r.design = Some(design.name().to_string());
                 if !args.continuous {
                     r.rows
                         .extend(implemented_check::check_siso(&loaded.model, &spec, &imp)?);

@@ -469,6 +469,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
     };
     Ok(LoopChoices {
         controller,
+        siso_design: c.siso_design,
         estimator,
         torque_filter: c.torque_filter,
         average_gyro: c.average_gyro,

@@ -8,7 +8,7 @@ use bbr_log::LogWriter;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
-use bbr_robot::settings::AllocationKind;
+use bbr_robot::settings::{AllocationKind, SisoDesignKind};
 use bbr_sim::noise::NoiseKind;
 use bbr_sim::record::TickRecord;
 use bbr_sim::run::{SimSetup, run_records};
@@ -29,6 +29,10 @@ pub struct SimArgs {
     /// The controller.
     #[arg(long, value_enum, default_value = "lqr")]
     controller: ControllerKind,
+    /// The SISO cascade (default: the config's `[controller] siso_design`,
+    /// shipped `implementable`; `thesis` for the thesis's as printed).
+    #[arg(long, value_enum)]
+    siso_design: Option<SisoDesignKind>,
     /// The estimator (default: truth without noise, complementary with).
     #[arg(long, value_enum)]
     estimator: Option<EstimatorKind>,
@@ -185,6 +189,9 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         lqr: loaded.config.lqr.clone(),
         choices: LoopChoices {
             controller,
+            siso_design: args
+                .siso_design
+                .unwrap_or(loaded.config.controller.siso_design),
             estimator,
             torque_filter: args.torque_filter,
             average_gyro: !args.no_gyro_average,

@@ -117,6 +117,9 @@ impl Row {
 pub struct Report {
     /// `lqr` or `siso`.
     pub controller: String,
+    /// The SISO design checked (`implementable`, `thesis`), if one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub design: Option<String>,
     /// The kinematics of the model checked.
     pub kinematics: String,
     /// The rows.
@@ -476,6 +479,7 @@ pub fn check_lqr(
     Ok((
         Report {
             controller: "lqr".into(),
+            design: None,
             kinematics: model.kinematics().name().into(),
             rows,
         },
@@ -581,6 +585,7 @@ pub fn check_siso(
     Ok((
         Report {
             controller: "siso".into(),
+            design: None,
             kinematics: model.kinematics().name().into(),
             rows,
         },

@@ -361,6 +361,16 @@ pub struct DiscreteLoop {
     pub b: DVector<f64>,
     /// The broken signal as computed, a row over the state.
     pub c: DMatrix<f64>,
+    /// How noise on each measured channel (in the plant's `measured`
+    /// order) enters the state: `z' = A z + B v + B_n n`.
+    pub b_noise: DMatrix<f64>,
+    /// How it enters the broken signal as computed: `out = C z + D_n n`.
+    pub d_noise: DMatrix<f64>,
+    /// The state that holds the torque acting on the plant over the last
+    /// interval (after the delay and the FIR).
+    pub applied_torque_state: usize,
+    /// The measured channel that is the gyro, if the plant has one.
+    pub gyro_channel: Option<usize>,
     /// The period \[s\].
     pub dt_s: f64,
 }
@@ -459,6 +469,8 @@ pub fn assemble(
     let tv = block.d[(0, m)];
     let mut a = DMatrix::<f64>::zeros(size, size);
     let mut b = DVector::<f64>::zeros(size);
+    // Measurement noise n enters where the measurements do.
+    let mut b_noise = DMatrix::<f64>::zeros(size, m);
     // s' = Φ s + Γ w.
     a.view_mut((is, is), (n, n)).copy_from(&phi);
     for i in 0..n {
@@ -472,6 +484,9 @@ pub fn assemble(
                 a[(iw, col)] += h * tz[(0, col)];
             }
             b[iw] += h * tv;
+            for ch in 0..m {
+                b_noise[(iw, ch)] += h * dy_tau[(0, ch)];
+            }
         } else {
             a[(iw, ir + j - 1)] += h;
         }
@@ -482,6 +497,9 @@ pub fn assemble(
             a[(ir, col)] += tz[(0, col)];
         }
         b[ir] += tv;
+        for ch in 0..m {
+            b_noise[(ir, ch)] += dy_tau[(0, ch)];
+        }
         for i in 1..r {
             a[(ir + i, ir + i - 1)] = 1.0;
         }
@@ -489,6 +507,7 @@ pub fn assemble(
     // e' = Ae e + Be_y y + Be_v v.
     let be_y = block.b.view((0, 0), (nc, m));
     a.view_mut((ie, is), (nc, n)).copy_from(&(be_y * &ys));
+    b_noise.view_mut((ie, 0), (nc, m)).copy_from(&be_y);
     let bw = be_y * &yw;
     for i in 0..nc {
         a[(ie + i, iw)] = bw[i];
@@ -503,7 +522,20 @@ pub fn assemble(
     c.view_mut((0, ie), (1, nc))
         .copy_from(&block.c.view((1, 0), (1, nc)));
     debug_assert!(block.d[(1, m)] == 0.0, "the break's output reads v");
-    Ok(DiscreteLoop { a, b, c, dt_s: t })
+    let d_noise = DMatrix::from_fn(1, m, |_, ch| do_y[(0, ch)]);
+    Ok(DiscreteLoop {
+        a,
+        b,
+        c,
+        b_noise,
+        d_noise,
+        applied_torque_state: iw,
+        gyro_channel: plant
+            .measured
+            .iter()
+            .position(|w| matches!(w, Measured::Gyro(_))),
+        dt_s: t,
+    })
 }
 
 /// The margins of an implemented loop.
@@ -579,6 +611,41 @@ impl DiscreteLoop {
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max)
+    }
+
+    /// The RMS of the torque acting on the plant in the running loop
+    /// (closed, `v = out`) when the measured channel `channel` carries white
+    /// noise of unit RMS per tick: the torque-noise budget, N m per unit of
+    /// that channel's noise (for the gyro, N m per rad/s). From the
+    /// discrete Lyapunov equation `P = A_cl P A_clᵀ + b bᵀ`, solved by
+    /// doubling. `None` if the closed loop is unstable or the channel does
+    /// not exist.
+    pub fn torque_noise_rms(&self, channel: usize) -> Option<f64> {
+        if channel >= self.b_noise.ncols() || self.spectral_radius(1.0) >= 1.0 {
+            return None;
+        }
+        let mut acl = &self.a + &self.b * &self.c;
+        let bn = self.b_noise.column(channel) + &self.b * self.d_noise[(0, channel)];
+        let mut p = &bn * bn.transpose();
+        // P = Σ A^k b bᵀ A^kᵀ: after j doublings the first 2^j terms.
+        for _ in 0..40 {
+            let next = &p + &acl * &p * acl.transpose();
+            acl = &acl * &acl;
+            let done = (&next - &p).amax() <= 1e-15 * next.amax();
+            p = next;
+            if done {
+                break;
+            }
+        }
+        let i = self.applied_torque_state;
+        let v = p[(i, i)];
+        v.is_finite().then(|| v.max(0.0).sqrt())
+    }
+
+    /// [`Self::torque_noise_rms`] of the gyro's channel: N m of RMS torque
+    /// per rad/s of white gyro noise on the tick.
+    pub fn torque_noise_per_gyro(&self) -> Option<f64> {
+        self.gyro_channel.and_then(|ch| self.torque_noise_rms(ch))
     }
 
     /// `max |S|` up to `f_hz` (S = 1/(1 + L)).

@@ -75,7 +75,7 @@ pub fn siso_loops(
     )?;
     let position = assemble(
         &Plant::plane(plane),
-        &Block::plane_cascade(law.pitch_block(), law.position_y_block(), imp),
+        &Block::plane_cascade(law.pitch_block(), &law.position_y_block(), imp),
         imp,
     )?;
     Ok(vec![
@@ -128,6 +128,15 @@ pub fn rows(subject: &str, l: &DiscreteLoop, req: &Requirements, imp: &Implement
                 .value(Some(s), "dB")
                 .bound("<= -14 dB", s <= req.max_sensitivity_db),
         );
+        // The torque-noise budget: a figure of the design, no requirement.
+        if let Some(g) = l.torque_noise_per_gyro() {
+            rows.push(
+                Row::new(3, subject, "RMS torque per gyro noise")
+                    .value(Some(g), "N m/(rad/s)")
+                    .bound("budget, no bound", true)
+                    .note("white noise of 1 rad/s RMS on the tick's gyro rate"),
+            );
+        }
     }
     rows
 }
