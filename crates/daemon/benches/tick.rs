@@ -62,6 +62,7 @@ fn setup(estimator: EstimatorKind) -> Option<(Supervisor, Vec<(SensorFrame, Link
             &profile,
             config.safety.limits(),
             limits,
+            &[],
         )
         .ok()?;
         s.command(DaemonCommand::Arm);

@@ -217,7 +217,10 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
 #[test]
 fn the_whole_tick_allocates_nothing() {
     whole_tick(EstimatorKind::Complementary, ControllerKind::Lqr, false);
-    whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, true);
+    // The FIR with the LQR: the daemon refuses the SISO cascade with it
+    // (its loop is unstable so, `unstable_loop_refused.rs`).
+    whole_tick(EstimatorKind::Kalman, ControllerKind::Lqr, true);
+    whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, false);
     // The MPC with its plans made in the ticks (`[mpc] planner = "tick"`,
     // the default): a plan begun every fourth tick, 13 solver iterations a
     // tick.

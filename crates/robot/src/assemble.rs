@@ -306,7 +306,8 @@ pub fn siso_plants(
 /// Puts `control` (built by [`build_loop`] or [`build_mpc_loop`] for
 /// `model`) under the safety state machine with `safety`'s limits, with
 /// the other controllers it may switch to (the LQR, the SISO cascade and
-/// none; the MPC only when it is the one at start) and the commanded
+/// none, but those `excluded`; the MPC only when it is the one at start)
+/// and the commanded
 /// reference plan within `reference`'s limits: the supervised tick of
 /// `bbr sim`, `bbr run` and `bbr replay`, in idle.
 pub fn supervise(
@@ -316,6 +317,7 @@ pub fn supervise(
     choices: &LoopChoices,
     safety: SafetyLimits,
     reference: ReferenceLimits,
+    excluded: &[ControllerKind],
 ) -> anyhow::Result<Supervisor> {
     let mut spare: Vec<Law> = Vec::new();
     for kind in [
@@ -323,7 +325,7 @@ pub fn supervise(
         ControllerKind::Siso,
         ControllerKind::None,
     ] {
-        if kind != control.controller() {
+        if kind != control.controller() && !excluded.contains(&kind) {
             spare.push(build_law(model, lqr, choices, kind)?);
         }
     }

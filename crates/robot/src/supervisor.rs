@@ -345,7 +345,9 @@ impl Supervisor {
                         }
                         Verdict::Accepted
                     }
-                    None => Verdict::Refused("this controller was not built at start"),
+                    None => Verdict::Refused(
+                        "this controller was not built at start: the MPC only when it starts, and never one whose loop is unstable as configured (bbr design check)",
+                    ),
                 }
             }
         }

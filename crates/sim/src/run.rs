@@ -77,6 +77,7 @@ pub fn build_supervisor(setup: &SimSetup, scenario: &Scenario) -> anyhow::Result
         &setup.choices,
         setup.safety,
         setup.reference,
+        &[],
     )?;
     Ok(supervisor.with_timed_reference(Box::new(scenario.clone()), setup.choices.mpc.step_s))
 }

@@ -217,13 +217,26 @@ fn siso_design(loaded: &super::model::Loaded, arg: Option<SisoDesignKind>) -> Si
 /// loop rate, the delay, the thesis's IMU (gyro at 760 Hz, averaged over
 /// the tick when `average_gyro`), the FIR when `torque_filter`.
 fn implementation(config: &crate::config::Config) -> Result<Implementation> {
+    implementation_of(
+        config,
+        config.controller.average_gyro,
+        config.controller.torque_filter,
+    )
+}
+
+/// [`implementation`] with the gyro average and the FIR as a run chose them.
+fn implementation_of(
+    config: &crate::config::Config,
+    average_gyro: bool,
+    torque_filter: bool,
+) -> Result<Implementation> {
     let imu = bbr_plant::sensors::profile::SensorProfile::thesis().imu;
     let rate_hz = config.lqr.loop_rate_hz;
-    let gyro_average = (config.controller.average_gyro && imu.oversampling).then(|| GyroAverage {
+    let gyro_average = (average_gyro && imu.oversampling).then(|| GyroAverage {
         raw_rate_hz: imu.raw_rate_hz,
         samples: (imu.raw_rate_hz / rate_hz).round().max(1.0) as usize,
     });
-    let torque_fir = if config.controller.torque_filter {
+    let torque_fir = if torque_filter {
         Some(bbr_core::filter::fir_design::thesis_torque_fir()?.to_vec())
     } else {
         None
@@ -235,6 +248,46 @@ fn implementation(config: &crate::config::Config) -> Result<Implementation> {
         torque_fir,
         gamma: bbr_robot::estimator::COMPLEMENTARY_GAMMA,
     })
+}
+
+/// The controllers whose loops, as `choices` run them on `loaded`'s robot,
+/// are unstable (`bbr design check`'s implemented loops: the LQR's, which
+/// the MPC tracks with, and the SISO cascade's), each with the reason in
+/// words. The daemon refuses to start with one and does not build one to
+/// switch to: such a loop throws the robot over at the first arm (the SISO
+/// cascade with the torque FIR's 10 ms, issue 14).
+pub fn unstable_controllers(
+    loaded: &super::model::Loaded,
+    choices: &bbr_robot::assemble::LoopChoices,
+) -> Result<Vec<(bbr_robot::control_loop::ControllerKind, String)>> {
+    use bbr_robot::control_loop::ControllerKind;
+    let imp = implementation_of(&loaded.config, choices.average_gyro, choices.torque_filter)?;
+    let lqr = implemented_check::lqr_loops(&loaded.model, &loaded.config.lqr, &imp)?;
+    let siso = implemented_check::siso_loops(&loaded.model, &choices.siso_design.spec(), &imp)?
+        .into_iter()
+        .map(|(s, l, _)| (s, l))
+        .collect::<Vec<_>>();
+    let why = |loops: &[(String, bbr_tools::design::implemented::DiscreteLoop)]| {
+        loops.iter().find_map(|(subject, l)| {
+            let r = l.spectral_radius(1.0);
+            (r >= 1.0).then(|| {
+                format!(
+                    "the {} is unstable as this configuration runs it ({}; largest closed-loop |z| {r:.4}; see `bbr design check`)",
+                    subject.trim_end_matches(", implemented"),
+                    imp.describe()
+                )
+            })
+        })
+    };
+    let mut out = Vec::new();
+    if let Some(w) = why(&lqr) {
+        out.push((ControllerKind::Lqr, w.clone()));
+        out.push((ControllerKind::Mpc, w));
+    }
+    if let Some(w) = why(&siso) {
+        out.push((ControllerKind::Siso, w));
+    }
+    Ok(out)
 }
 
 fn print_report(r: &Report) {

@@ -500,6 +500,14 @@ pub fn build_supervisor(
             .map_err(|e| anyhow::anyhow!("--max-tilt-deg: {e}"))?;
     }
     let limits = loaded.config.reference.limits()?;
+    let unstable = super::design::unstable_controllers(loaded, choices)?;
+    if let Some((kind, why)) = unstable.iter().find(|(k, _)| *k == choices.controller) {
+        anyhow::bail!(
+            "refusing to run the {} controller: {why}; change [controller] torque_filter, average_gyro or computation_delay_ticks, or choose another controller",
+            kind.name()
+        );
+    }
+    let excluded: Vec<_> = unstable.iter().map(|(k, _)| *k).collect();
     crate::runtime::supervised::build_supervisor(
         &loaded.model,
         &loaded.config.lqr,
@@ -507,6 +515,7 @@ pub fn build_supervisor(
         profile,
         safety.limits(),
         limits,
+        &excluded,
     )
 }
 

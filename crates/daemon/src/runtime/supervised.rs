@@ -7,11 +7,13 @@ use bbr_core::reference::ReferenceLimits;
 use bbr_plant::BallBot;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_robot::assemble::{LoopChoices, supervise};
+use bbr_robot::control_loop::ControllerKind;
 use bbr_robot::lqr_design::LqrConfig;
 use bbr_robot::safety::SafetyLimits;
 use bbr_robot::supervisor::Supervisor;
 
-/// The supervised tick of `model` with `choices`, in idle.
+/// The supervised tick of `model` with `choices`, in idle, without the
+/// controllers `excluded` to switch to.
 pub fn build_supervisor(
     model: &BallBot,
     lqr: &LqrConfig,
@@ -19,7 +21,8 @@ pub fn build_supervisor(
     profile: &SensorProfile,
     safety: SafetyLimits,
     reference: ReferenceLimits,
+    excluded: &[ControllerKind],
 ) -> anyhow::Result<Supervisor> {
     let control = build_threaded_loop(model, lqr, choices, profile)?;
-    supervise(control, model, lqr, choices, safety, reference)
+    supervise(control, model, lqr, choices, safety, reference, excluded)
 }
