@@ -6,7 +6,8 @@
 //! - each crate depends only on the bbr crates its place allows (README's
 //!   layout table): core on none, plant on core, frame and telemetry on
 //!   none, io on frame,
-//!   robot on core and plant, log on robot, sim on robot, plant and io,
+//!   robot on core and plant, foxglove on plant, log on robot and
+//!   foxglove, sim on robot, plant and io,
 //!   tools on robot and sim;
 //! - the daemon crate holds the threads, ports, the config file and the CLI
 //!   only: its top-level modules are `commands`, `config`, `daemon_config`
@@ -197,7 +198,8 @@ fn each_crate_touches_only_what_its_place_allows() {
         ("io", &["frame"][..]),
         ("telemetry", &[][..]),
         ("robot", &["core", "plant"][..]),
-        ("log", &["core", "plant", "robot"][..]),
+        ("foxglove", &["plant"][..]),
+        ("log", &["core", "plant", "robot", "foxglove"][..]),
         ("sim", &["core", "plant", "robot", "io"][..]),
         ("tools", &["core", "plant", "robot", "sim"][..]),
     ]

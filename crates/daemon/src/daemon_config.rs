@@ -55,14 +55,14 @@ impl RealtimeSection {
                 "must be 0 (off) to 99",
             ));
         }
-        if let Some(cpu) = self.cpu {
-            if cpu >= libc::CPU_SETSIZE as usize {
-                return Err(invalid(
-                    "realtime.cpu",
-                    cpu,
-                    "must be below CPU_SETSIZE (1024)",
-                ));
-            }
+        if let Some(cpu) = self.cpu
+            && cpu >= libc::CPU_SETSIZE as usize
+        {
+            return Err(invalid(
+                "realtime.cpu",
+                cpu,
+                "must be below CPU_SETSIZE (1024)",
+            ));
         }
         if self.spin_us > 1000 {
             return Err(invalid(

@@ -97,7 +97,7 @@ fn play(mut imu: TTYPort, mut motors: TTYPort, stop: Arc<AtomicBool>) {
         };
         send(&mut motors, motor_seq, t_us, Payload::MotorFeedback(fb));
         motor_seq = motor_seq.wrapping_add(1);
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             let hb = Payload::Heartbeat(Heartbeat {
                 status: 0,
                 rx_dropped: 0,

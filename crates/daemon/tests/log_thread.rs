@@ -105,6 +105,11 @@ fn every_record_reads_back_exactly_and_opens_as_json_with_schemas() {
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
+        if bbr_foxglove::TOPICS.contains(&topic.as_str()) {
+            // The 3D view's, protobuf (`foxglove_view.rs`).
+            assert_eq!(m.channel.message_encoding, "protobuf");
+            continue;
+        }
         assert_eq!(m.channel.message_encoding, "json");
         let schema = m.channel.schema.as_ref().expect("a schema");
         assert_eq!(schema.encoding, "jsonschema");
@@ -167,7 +172,10 @@ fn every_record_reads_back_exactly_and_opens_as_json_with_schemas() {
         assert_eq!(counts[topic], want, "{topic}");
         assert_eq!(stats.writer.messages[topic], want, "{topic}");
     }
-    assert_eq!(summary.channels.len(), TOPICS.len());
+    assert_eq!(
+        summary.channels.len(),
+        TOPICS.len() + bbr_foxglove::TOPICS.len()
+    );
     assert!(
         summary
             .chunk_indexes

@@ -339,16 +339,22 @@ fn sim_and_run_virtual_logs_share_one_schema_and_carry_the_header() {
     let a = schemas(&sim_log);
     let b = schemas(&run_log);
     let shared: Vec<&String> = a.keys().filter(|t| b.contains_key(*t)).collect();
-    // Every topic of the log is in both (the virtual robot has the truth too).
+    // Every topic of the log is in both (the virtual robot has the truth
+    // too), the 3D view's among them.
     assert_eq!(
         shared.len(),
-        bbr_log::messages::TOPICS.len(),
+        bbr_log::messages::TOPICS.len() + bbr_foxglove::TOPICS.len(),
         "{a:?}\n{b:?}"
     );
     for topic in shared {
         assert_eq!(a[topic].0, b[topic].0, "{topic}: schema names differ");
         assert_eq!(a[topic].1, b[topic].1, "{topic}: schemas differ");
-        assert!(a[topic].0.starts_with("bbr."), "{topic}: {}", a[topic].0);
+        let family = if bbr_foxglove::TOPICS.contains(&topic.as_str()) {
+            "foxglove."
+        } else {
+            "bbr."
+        };
+        assert!(a[topic].0.starts_with(family), "{topic}: {}", a[topic].0);
     }
     let sim = LogFile::open(&sim_log).unwrap();
     let run = LogFile::open(&run_log).unwrap();

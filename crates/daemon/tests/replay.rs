@@ -267,7 +267,10 @@ fn a_cut_file_replays_what_it_recovers() {
     assert!(copy.report.identical());
     let bytes = std::fs::read(&fixed).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    assert_eq!(summary.channels.len(), 8);
+    assert_eq!(
+        summary.channels.len(),
+        bbr_log::messages::TOPICS.len() + bbr_foxglove::TOPICS.len()
+    );
     // The copy's messages are the cut file's, byte for byte.
     let messages = |b: &[u8]| -> Vec<(String, u64, Vec<u8>)> {
         mcap::MessageStream::new_with_options(b, mcap::read::Options::IgnoreEndMagic.into())

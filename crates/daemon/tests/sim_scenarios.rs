@@ -261,8 +261,10 @@ fn deterministic_log_and_summary() {
     let summary = mcap::Summary::read(&a).unwrap().unwrap();
     let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     topics.sort();
-    // The daemon's eight topics: one log for sim, daemon and replay.
+    // The daemon's eight topics and the 3D view's three: one log for sim,
+    // daemon and replay.
     let mut expected: Vec<&str> = bbr_log::messages::TOPICS.to_vec();
+    expected.extend(bbr_foxglove::TOPICS);
     expected.sort_unstable();
     assert_eq!(topics, expected);
     let mut last: std::collections::HashMap<String, u64> = Default::default();
@@ -270,8 +272,14 @@ fn deterministic_log_and_summary() {
     for m in mcap::MessageStream::new(&a).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
+        // A tick's /scene or /log may carry two messages (the first
+        // tick's controller and mode).
+        let per_tick = topic != "/scene" && topic != "/log";
         if let Some(prev) = last.get(&topic) {
-            assert!(m.log_time > *prev, "{topic}: log times not increasing");
+            assert!(
+                m.log_time > *prev || (!per_tick && m.log_time == *prev),
+                "{topic}: log times not increasing"
+            );
         }
         last.insert(topic.clone(), m.log_time);
         if m.log_time < 1_000_000_000 {
@@ -279,7 +287,13 @@ fn deterministic_log_and_summary() {
         }
     }
     for t in topics {
-        assert_eq!(counts[&t], 200, "{t}: messages in the first second");
+        if t == "/scene" || t == "/log" {
+            // The scene at start and the reference's path every 0.2 s at
+            // most; the log's first lines.
+            assert!(counts[&t] >= 1, "{t}: none in the first second");
+        } else {
+            assert_eq!(counts[&t], 200, "{t}: messages in the first second");
+        }
     }
     std::fs::remove_dir_all(&dir).ok();
 }

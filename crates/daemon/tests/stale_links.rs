@@ -109,7 +109,7 @@ fn play(mut imu: Board, mut motors: Board, stall: Stall, stop: Arc<AtomicBool>) 
             };
             motors.send(t_us, Payload::MotorFeedback(fb));
         }
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             let hb = Payload::Heartbeat(Heartbeat {
                 status: 0,
                 rx_dropped: 0,

@@ -138,13 +138,13 @@ fn validate_timing(at: &str, timeout_ms: u64, late_ms: Option<u64>) -> Result<()
             format!("must be 1 to {MAX_LINK_TIMEOUT_MS} ms, is {timeout_ms}"),
         ));
     }
-    if let Some(late) = late_ms {
-        if late == 0 || late >= timeout_ms {
-            return Err(ConfigError::invalid(
-                format!("{at}.late_ms"),
-                format!("must be positive and below timeout_ms ({timeout_ms})"),
-            ));
-        }
+    if let Some(late) = late_ms
+        && (late == 0 || late >= timeout_ms)
+    {
+        return Err(ConfigError::invalid(
+            format!("{at}.late_ms"),
+            format!("must be positive and below timeout_ms ({timeout_ms})"),
+        ));
     }
     Ok(())
 }

@@ -390,10 +390,10 @@ impl SequenceTracker {
 
     /// Accounts for the arrival time only (links without sequence numbers).
     pub fn observe_time(&mut self, at: Instant, c: &mut LinkCounters) {
-        if let (Some(prev), Some(limit)) = (self.last_at, self.late_after) {
-            if at.saturating_duration_since(prev) > limit {
-                c.late += 1;
-            }
+        if let (Some(prev), Some(limit)) = (self.last_at, self.late_after)
+            && at.saturating_duration_since(prev) > limit
+        {
+            c.late += 1;
         }
         self.last_at = Some(at);
     }

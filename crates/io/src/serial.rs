@@ -50,10 +50,10 @@ impl Drop for Worker {
         if let Some(stop) = self.stop.take() {
             let _ = stop.send(());
         }
-        if let Some(thread) = self.thread.take() {
-            if thread.join().is_err() {
-                warn!(thread = self.name, "serial thread panicked");
-            }
+        if let Some(thread) = self.thread.take()
+            && thread.join().is_err()
+        {
+            warn!(thread = self.name, "serial thread panicked");
         }
     }
 }

@@ -52,11 +52,11 @@ impl ImuSource for ImuReceiver {
     fn drain(&mut self, out: &mut [ImuReading]) -> usize {
         let available = self.rx.slots();
         let excess = available.saturating_sub(out.len());
-        if excess > 0 {
-            if let Ok(chunk) = self.rx.read_chunk(excess) {
-                chunk.commit_all();
-                self.overruns += excess as u64;
-            }
+        if excess > 0
+            && let Ok(chunk) = self.rx.read_chunk(excess)
+        {
+            chunk.commit_all();
+            self.overruns += excess as u64;
         }
         let (popped, _) = self.rx.pop_partial_slice(out);
         popped.len()

@@ -242,12 +242,12 @@ fn a_silent_link_faults_within_one_period_after_its_timeout() {
         }
         let now = Instant::now();
         let h = link.health(now);
-        if h.counters.frames_ok == 20 {
-            if let Some(LinkFault::Silent { timeout_ms, .. }) = h.fault {
-                assert_eq!(timeout_ms, 20);
-                detected = Some((now, prev, h.last_frame_at.unwrap()));
-                break;
-            }
+        if h.counters.frames_ok == 20
+            && let Some(LinkFault::Silent { timeout_ms, .. }) = h.fault
+        {
+            assert_eq!(timeout_ms, 20);
+            detected = Some((now, prev, h.last_frame_at.unwrap()));
+            break;
         }
         prev = Some((now, h.is_faulted()));
     }

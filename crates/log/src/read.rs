@@ -332,8 +332,9 @@ fn chunk_at<'a>(
 /// The records being rebuilt from a file's chunks.
 struct Ticks<'a> {
     path: &'a Path,
-    /// Channel id → index in TOPICS (None: a channel of another kind).
-    channels: HashMap<u16, Option<usize>>,
+    /// Channel id → index in TOPICS (None: a channel of another kind, such
+    /// as the 3D view's) and its topic.
+    channels: HashMap<u16, (Option<usize>, String)>,
     current: Option<(u64, TickParts)>,
     rec: Recovery,
     /// The messages of the chunk being read.
@@ -342,8 +343,10 @@ struct Ticks<'a> {
 
 impl Ticks<'_> {
     fn define(&mut self, id: u16, topic: &str) {
-        self.channels
-            .insert(id, TOPICS.iter().position(|t| *t == topic));
+        self.channels.insert(
+            id,
+            (TOPICS.iter().position(|t| *t == topic), topic.to_string()),
+        );
     }
 
     fn structure(&self, message: String) -> ReadError {
@@ -404,19 +407,20 @@ impl Ticks<'_> {
         let messages = std::mem::take(&mut self.messages);
         for (h, data) in &messages {
             self.rec.messages += 1;
-            let index = *self.channels.get(&h.channel_id).ok_or_else(|| {
+            let (index, topic) = self.channels.get(&h.channel_id).ok_or_else(|| {
                 self.structure(format!(
                     "a message (sequence {}) on channel {} that was never defined",
                     h.sequence, h.channel_id
                 ))
             })?;
-            let Some(index) = index else { continue };
-            let topic = TOPICS[index];
             *self
                 .rec
                 .messages_per_topic
-                .entry(topic.to_string())
+                .entry(topic.clone())
                 .or_default() += 1;
+            // The 3D view's messages are not part of a tick's record.
+            let Some(index) = *index else { continue };
+            let topic = TOPICS[index];
             let value: serde_json::Value = serde_json::from_slice(data).map_err(|e| {
                 self.structure(format!(
                     "a {topic} message (sequence {}) is not JSON: {e}",
@@ -499,10 +503,10 @@ pub fn write_recovered(log: &LogFile, out: &Path) -> Result<Recovery, RecoverErr
     let mut dropped = 0;
     let recovery = log.for_each_record(|r| {
         dropped = r.log_dropped;
-        if error.is_none() {
-            if let Err(e) = writer.write(r) {
-                error = Some(e);
-            }
+        if error.is_none()
+            && let Err(e) = writer.write(r)
+        {
+            error = Some(e);
         }
     })?;
     if let Some(e) = error {

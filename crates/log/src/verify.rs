@@ -35,7 +35,7 @@ pub struct Recovery {
     /// The end metadata (`bbr.log_stats`: records, dropped, messages per
     /// topic), on a complete file.
     pub end_stats: Option<BTreeMap<String, String>>,
-    /// Messages read per topic (the log's own topics only).
+    /// Messages read per topic (every channel, the 3D view's too).
     pub messages_per_topic: BTreeMap<String, u64>,
     /// The chunks that did not read, skipped.
     pub bad_chunks: Vec<BadChunk>,

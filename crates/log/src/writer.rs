@@ -1,5 +1,7 @@
 //! The MCAP file of the daemon's log: header metadata, the channels of
-//! [`super::messages`], zstd chunks ended on [`LogWriter::flush`].
+//! [`super::messages`] and the robot in 3D with its log entries
+//! ([`bbr_foxglove`]: `/tf`, `/scene`, `/log`), zstd chunks ended on
+//! [`LogWriter::flush`].
 
 use super::LogError;
 use super::header::{HEADER_METADATA, LogClock, LogHeader, STATS_METADATA};
@@ -43,6 +45,12 @@ pub struct LogWriter {
     sync_file: Option<File>,
     channels: [u16; 8],
     counts: [u64; 8],
+    /// The robot in 3D: its channels (in [`bbr_foxglove::TOPICS`]' order),
+    /// their counts and the view's state; none when the header's config
+    /// gives no dimensions (the ticks are logged all the same).
+    view_channels: [u16; 3],
+    view_counts: [u64; 3],
+    view: Option<bbr_foxglove::View>,
     stats: WriterStats,
     buf: Vec<u8>,
     gyro: Vec<Xyz>,
@@ -118,6 +126,29 @@ impl LogWriter {
                 .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
                 .map_err(write_err)?;
         }
+        let geometry = geometry_of(header);
+        let mut view_channels = [0u16; 3];
+        for (slot, topic) in view_channels
+            .iter_mut()
+            .zip(bbr_foxglove::TOPICS)
+            .filter(|_| geometry.is_some())
+        {
+            let schema = bbr_foxglove::schema_of(topic).ok_or_else(|| LogError::Setting {
+                path: path.to_path_buf(),
+                message: format!("no schema for {topic}"),
+            })?;
+            let schema_id = writer
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .map_err(write_err)?;
+            *slot = writer
+                .add_channel(
+                    schema_id,
+                    topic,
+                    bbr_foxglove::MESSAGE_ENCODING,
+                    &BTreeMap::new(),
+                )
+                .map_err(write_err)?;
+        }
         // The header reaches the file at once: a log killed in its first
         // second still names its run.
         writer.flush().map_err(write_err)?;
@@ -127,6 +158,9 @@ impl LogWriter {
             sync_file,
             channels,
             counts: [0; 8],
+            view_channels,
+            view_counts: [0; 3],
+            view: geometry.map(bbr_foxglove::View::new),
             stats: WriterStats::default(),
             buf: Vec::with_capacity(4096),
             gyro: Vec::with_capacity(bbr_robot::frame::MAX_GYRO_SAMPLES),
@@ -166,18 +200,7 @@ impl LogWriter {
             &mut self.buf,
             &mut self.gyro,
             |index, data| {
-                let header = MessageHeader {
-                    channel_id: channels[index],
-                    sequence: rec.tick as u32,
-                    log_time,
-                    publish_time: log_time,
-                };
-                writer
-                    .write_to_known_channel(&header, data)
-                    .map_err(|source| LogError::Write {
-                        path: path.clone(),
-                        source,
-                    })?;
+                write_message(writer, path, channels[index], rec.tick, log_time, data)?;
                 counts[index] += 1;
                 Ok(())
             },
@@ -186,6 +209,17 @@ impl LogWriter {
                 source,
             },
         )?;
+        if let Some(view) = &mut self.view {
+            write_view(
+                view,
+                rec,
+                log_time,
+                &self.view_channels,
+                &mut self.view_counts,
+                writer,
+                path,
+            )?;
+        }
         self.stats.records += 1;
         Ok(())
     }
@@ -228,6 +262,7 @@ impl LogWriter {
         s.messages = TOPICS
             .iter()
             .zip(self.counts)
+            .chain(bbr_foxglove::TOPICS.iter().zip(self.view_counts))
             .map(|(t, n)| (t.to_string(), n))
             .collect();
         s
@@ -271,4 +306,98 @@ impl LogWriter {
         file.sync_all().map_err(flush_err)?;
         Ok(stats)
     }
+}
+
+/// The robot's dimensions from the header's config (its `[robot]`; the
+/// other keys are the config loader's to judge), if it gives them.
+fn geometry_of(header: &LogHeader) -> Option<bbr_foxglove::Geometry> {
+    #[derive(serde::Deserialize)]
+    struct Dimensions {
+        r_s_m: f64,
+        h1_m: f64,
+        h2_m: f64,
+        w_b_m: f64,
+        r_w_m: f64,
+        alpha_deg: f64,
+        beta_deg: f64,
+    }
+    #[derive(serde::Deserialize)]
+    struct RobotOnly {
+        robot: Dimensions,
+    }
+    let d = toml::from_str::<RobotOnly>(&header.config_toml).ok()?.robot;
+    Some(bbr_foxglove::Geometry {
+        r_s_m: d.r_s_m,
+        h2_m: d.h2_m,
+        h1_m: d.h1_m,
+        w_b_m: d.w_b_m,
+        r_w_m: d.r_w_m,
+        alpha_rad: d.alpha_deg.to_radians(),
+        beta_rad: d.beta_deg.to_radians(),
+    })
+}
+
+/// The 3D view's messages of `rec` (`/tf`, `/scene`, `/log`), stamped as
+/// the tick's own messages (sequence: the tick).
+fn write_view(
+    view: &mut bbr_foxglove::View,
+    rec: &LoopRecord,
+    log_time: u64,
+    channels: &[u16; 3],
+    counts: &mut [u64; 3],
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    path: &Path,
+) -> Result<(), LogError> {
+    let estimate: [f64; 10] = rec.output.estimate.into();
+    let truth: Option<[f64; 10]> = rec.frame.truth.as_ref().map(|t| t.state.into());
+    let reference: [f64; 10] = rec.reference.state.into();
+    let fault = rec.fault.as_ref().map(ToString::to_string);
+    let tick = bbr_foxglove::TickView {
+        t_ns: rec.t_ns,
+        estimate: &estimate,
+        truth: truth.as_ref(),
+        reference: &reference,
+        mode: rec.mode.name(),
+        fault: fault.as_deref(),
+        controller: rec.controller.name(),
+    };
+    view.tick(&tick, |m| {
+        let index = bbr_foxglove::TOPICS
+            .iter()
+            .position(|t| *t == m.topic())
+            .unwrap_or(0);
+        write_message(
+            writer,
+            path,
+            channels[index],
+            rec.tick,
+            log_time,
+            &m.encode_to_vec(),
+        )?;
+        counts[index] += 1;
+        Ok(())
+    })
+}
+
+/// One message of tick `tick` on `channel` (sequence: the tick, modulo 2³²).
+fn write_message(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    path: &Path,
+    channel: u16,
+    tick: u64,
+    log_time: u64,
+    data: &[u8],
+) -> Result<(), LogError> {
+    let header = MessageHeader {
+        channel_id: channel,
+        sequence: tick as u32,
+        log_time,
+        publish_time: log_time,
+    };
+    writer
+        .write_to_known_channel(&header, data)
+        .map_err(|source| LogError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
 }

@@ -153,14 +153,14 @@ impl RobotConfig {
                 &format!("a moment of inertia must be in [0, {MAX_ROTOR_INERTIA_KGM2}] kg m^2"),
             ));
         }
-        if let Some(l) = self.l_measured_m {
-            if !(l.is_finite() && l > 0.0 && l <= MAX_LENGTH_M) {
-                return Err(invalid(
-                    "l_measured_m",
-                    l,
-                    &format!("a length must be in (0, {MAX_LENGTH_M}] m"),
-                ));
-            }
+        if let Some(l) = self.l_measured_m
+            && !(l.is_finite() && l > 0.0 && l <= MAX_LENGTH_M)
+        {
+            return Err(invalid(
+                "l_measured_m",
+                l,
+                &format!("a length must be in (0, {MAX_LENGTH_M}] m"),
+            ));
         }
         if !(self.alpha_deg.is_finite() && self.alpha_deg > 0.0 && self.alpha_deg < 90.0) {
             return Err(invalid(

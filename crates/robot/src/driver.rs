@@ -162,18 +162,18 @@ pub fn run_loop(
         if overran {
             stats.overruns += 1;
         }
-        if settings.phase_lock {
-            if let (Some(at), Some(start)) = (
+        if settings.phase_lock
+            && let (Some(at), Some(start)) = (
                 link.newest_sample_monotonic_ns(),
                 pacer.start_monotonic_ns(),
-            ) {
-                // The deadline's offset after the sample, driven towards
-                // half a period.
-                let phase = deadline as i64 - at.saturating_sub(start) as i64;
-                let step =
-                    ((phase - period as i64 / 2) / 8).clamp(-MAX_PHASE_STEP_NS, MAX_PHASE_STEP_NS);
-                next = next.saturating_add_signed(-step);
-            }
+            )
+        {
+            // The deadline's offset after the sample, driven towards
+            // half a period.
+            let phase = deadline as i64 - at.saturating_sub(start) as i64;
+            let step =
+                ((phase - period as i64 / 2) / 8).clamp(-MAX_PHASE_STEP_NS, MAX_PHASE_STEP_NS);
+            next = next.saturating_add_signed(-step);
         }
         while next + period <= done {
             next += period;

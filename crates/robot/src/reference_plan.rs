@@ -125,15 +125,15 @@ impl ReferencePlan {
     fn advance(&mut self, now_ns: u64) {
         if let Some(m) = self.current {
             let t_s = m.elapsed_s(now_ns);
-            if self.brake {
-                if let Some(braked) = m.profile.braked_at(t_s) {
-                    self.hold_m = braked.target_m();
-                    self.current = Some(Move {
-                        profile: braked,
-                        start_ns: m.start_ns,
-                    });
-                    self.brake = false;
-                }
+            if self.brake
+                && let Some(braked) = m.profile.braked_at(t_s)
+            {
+                self.hold_m = braked.target_m();
+                self.current = Some(Move {
+                    profile: braked,
+                    start_ns: m.start_ns,
+                });
+                self.brake = false;
             }
         }
         if self.current.is_some_and(|m| !m.is_done(now_ns)) {

@@ -27,6 +27,19 @@ pub enum Mode {
     Fault,
 }
 
+impl Mode {
+    /// The mode's name, as the log and the telemetry write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Idle => "idle",
+            Mode::Armed => "armed",
+            Mode::Balancing => "balancing",
+            Mode::Stopped => "stopped",
+            Mode::Fault => "fault",
+        }
+    }
+}
+
 /// Why the loop faulted.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -347,14 +360,14 @@ impl Safety {
                     tilt_rad: f.tilt_rad,
                     limit_rad: self.limits.tilt_limit_rad,
                 });
-            } else if let Some((wheel, commanded_a, measured_a)) = mismatch {
-                if self.mismatches_in_a_row >= self.limits.current_mismatch_ticks {
-                    self.trip(FaultReason::CurrentMismatch {
-                        wheel,
-                        commanded_a,
-                        measured_a,
-                    });
-                }
+            } else if let Some((wheel, commanded_a, measured_a)) = mismatch
+                && self.mismatches_in_a_row >= self.limits.current_mismatch_ticks
+            {
+                self.trip(FaultReason::CurrentMismatch {
+                    wheel,
+                    commanded_a,
+                    measured_a,
+                });
             }
         }
         if self.mode == Mode::Armed && self.settled() {

@@ -159,10 +159,10 @@ impl Supervisor {
     ) -> Self {
         let mut spare: [Option<Law>; KINDS.len()] = Default::default();
         for law in spare_laws {
-            if let Some(i) = slot(law.kind()) {
-                if law.kind() != control.controller() {
-                    spare[i] = Some(law);
-                }
+            if let Some(i) = slot(law.kind())
+                && law.kind() != control.controller()
+            {
+                spare[i] = Some(law);
             }
         }
         let mut pristine_laws: [Option<Law>; KINDS.len()] = Default::default();

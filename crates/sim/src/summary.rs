@@ -131,11 +131,11 @@ impl LoopJudge {
             self.balancing_ticks += 1;
         }
         if r.fault != self.last_fault {
-            if let Some(f) = r.fault {
-                if self.fault_count < MAX_FAULTS {
-                    self.faults[self.fault_count] = Some((r.tick, r.t_ns, f));
-                    self.fault_count += 1;
-                }
+            if let Some(f) = r.fault
+                && self.fault_count < MAX_FAULTS
+            {
+                self.faults[self.fault_count] = Some((r.tick, r.t_ns, f));
+                self.fault_count += 1;
             }
             self.last_fault = r.fault;
         }

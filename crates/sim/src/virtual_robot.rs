@@ -570,7 +570,7 @@ impl VirtualRobot {
                 self.late_ticks += 1;
             }
             self.tick(woke);
-            if self.ticks % per_second == 0 {
+            if self.ticks.is_multiple_of(per_second) {
                 on_second(&self.status());
             }
             k = k.saturating_add(1);
@@ -600,7 +600,7 @@ impl VirtualRobot {
         let (bytes, n) = self.imu_sender.encode(t_us, Payload::ImuSample(sample));
         self.imu.send(&bytes[..n]);
         self.imu_frames += 1;
-        if self.ticks % HEARTBEAT_TICKS == 0 {
+        if self.ticks.is_multiple_of(HEARTBEAT_TICKS) {
             let (bytes, n) = self
                 .imu_sender
                 .encode(t_us, Payload::Heartbeat(Heartbeat::default()));
@@ -711,7 +711,7 @@ impl VirtualRobot {
         };
         let (bytes, n) = sender.encode(t_us, Payload::MotorFeedback(feedback));
         pty.send(&bytes[..n]);
-        if self.ticks % HEARTBEAT_TICKS == 0 {
+        if self.ticks.is_multiple_of(HEARTBEAT_TICKS) {
             // Bit 0: a fault, bit 1: motors enabled, bit 2: watchdog tripped.
             let mut status = 0;
             if !fresh {

@@ -398,11 +398,11 @@ impl AttitudeEkf {
             self.last_update = AccelUpdate::RejectedInnovation;
             return self.last_update;
         };
-        if let Some(gate) = self.s.innovation_gate_chi2 {
-            if (innov.transpose() * s_inv * innov)[0] > gate {
-                self.last_update = AccelUpdate::RejectedInnovation;
-                return self.last_update;
-            }
+        if let Some(gate) = self.s.innovation_gate_chi2
+            && (innov.transpose() * s_inv * innov)[0] > gate
+        {
+            self.last_update = AccelUpdate::RejectedInnovation;
+            return self.last_update;
         }
         let mut k = pht * s_inv;
         // The accelerometer cannot see the heading: tilt innovations must not

@@ -151,7 +151,7 @@ pub fn design_lowpass<const N: usize>(
     method: FirMethod,
 ) -> Result<[f64; N], FilterError> {
     spec.validate()?;
-    if N < 3 || N % 2 == 0 {
+    if N < 3 || N.is_multiple_of(2) {
         return Err(FilterError::TapCount { taps: N });
     }
     let l = (N - 1) / 2;
@@ -336,10 +336,10 @@ fn extremal_set(g: &Grid, err: &[f64], r: usize, delta: f64) -> Vec<usize> {
     for j in cand {
         match alt.last() {
             Some(&last) if err[last].signum() == err[j].signum() => {
-                if err[j].abs() > err[last].abs() {
-                    if let Some(slot) = alt.last_mut() {
-                        *slot = j;
-                    }
+                if err[j].abs() > err[last].abs()
+                    && let Some(slot) = alt.last_mut()
+                {
+                    *slot = j;
                 }
             }
             _ => alt.push(j),

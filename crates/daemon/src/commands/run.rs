@@ -774,10 +774,10 @@ fn choices_need_truth(args: &RunArgs) -> bool {
 
 /// Runs `bbr run`.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {d}");
-        }
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration must be a positive number of seconds, got {d}");
     }
     let loaded = args.model.load()?;
     let mut realtime = loaded.config.realtime;
@@ -811,10 +811,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     } else {
         None
     };
-    if let Some(command) = start {
-        if let bbr_robot::supervisor::Verdict::Refused(why) = supervisor.command(command) {
-            bail!("cannot start: {why}");
-        }
+    if let Some(command) = start
+        && let bbr_robot::supervisor::Verdict::Refused(why) = supervisor.command(command)
+    {
+        bail!("cannot start: {why}");
     }
     let rate_hz = loaded.config.lqr.loop_rate_hz;
     let period_ns = (1e9 / rate_hz).round() as u64;

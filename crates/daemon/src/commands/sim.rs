@@ -214,10 +214,10 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         safety: loaded.config.safety.limits(),
         reference: loaded.config.reference.limits()?,
     };
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {d}");
-        }
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration must be a positive number of seconds, got {d}");
     }
     let limits = loaded.config.reference.limits()?;
     let mut scenario = Scenario::new(
@@ -256,10 +256,10 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     );
     let summary = run_records(&setup, &scenario, |r, tick| {
         bar.at(tick.t_ns as f64 * 1e-9);
-        if let Some(w) = writer.as_mut() {
-            if let Err(e) = w.write(r) {
-                log_error.get_or_insert(e);
-            }
+        if let Some(w) = writer.as_mut()
+            && let Err(e) = w.write(r)
+        {
+            log_error.get_or_insert(e);
         }
         if keep {
             records.push(*tick);

@@ -69,10 +69,10 @@ fn stdin_is_pipe() -> bool {
 
 /// Runs `bbr virtual-robot`.
 pub fn run(args: &VirtualRobotArgs) -> Result<ExitCode> {
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {d}");
-        }
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration must be a positive number of seconds, got {d}");
     }
     if !(args.tilt_deg.is_finite() && args.tilt_deg.abs() < 30.0) {
         bail!(

@@ -190,13 +190,13 @@ impl Replayer {
             mpc: config.mpc.clone(),
             ..header.choices.clone()
         };
-        if choices.controller == ControllerKind::Mpc {
-            if let Some(why) = mpc_unreplayable(header.clock, choices.mpc.planner) {
-                return Err(ReplayError::Build {
-                    path: origin.to_string(),
-                    message: why.into(),
-                });
-            }
+        if choices.controller == ControllerKind::Mpc
+            && let Some(why) = mpc_unreplayable(header.clock, choices.mpc.planner)
+        {
+            return Err(ReplayError::Build {
+                path: origin.to_string(),
+                message: why.into(),
+            });
         }
         let model = BallBot::new(params.model, header.kinematics);
         let build = |e: anyhow::Error| ReplayError::Build {
@@ -421,10 +421,10 @@ pub fn replay_file(path: &std::path::Path) -> Result<FileReplay, ReplayError> {
     let mut replayer = Replayer::new(log.header(), &origin)?;
     let mut failure: Option<ReplayError> = None;
     let recovery = log.for_each_record(|rec| {
-        if failure.is_none() {
-            if let Err(e) = replayer.tick(rec) {
-                failure = Some(e);
-            }
+        if failure.is_none()
+            && let Err(e) = replayer.tick(rec)
+        {
+            failure = Some(e);
         }
     })?;
     if let Some(e) = failure {

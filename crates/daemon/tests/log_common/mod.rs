@@ -86,16 +86,16 @@ impl SimLoop {
 
     /// One tick: sense, estimate, control, safety, actuate; the record.
     pub fn step(&mut self) -> LoopRecord {
-        if let Some((at, kind)) = self.switch_at {
-            if at == self.tick {
-                let choices = LoopChoices {
-                    controller: kind,
-                    ..self.header.choices.clone()
-                };
-                self.control
-                    .replace_law(build_law(&self.model, &self.config.lqr, &choices, kind).unwrap());
-                self.controller = kind;
-            }
+        if let Some((at, kind)) = self.switch_at
+            && at == self.tick
+        {
+            let choices = LoopChoices {
+                controller: kind,
+                ..self.header.choices.clone()
+            };
+            self.control
+                .replace_law(build_law(&self.model, &self.config.lqr, &choices, kind).unwrap());
+            self.controller = kind;
         }
         let t_ns = self.tick * self.tick_ns;
         let t_s = t_ns as f64 * 1e-9;
@@ -118,7 +118,7 @@ impl SimLoop {
             silent_sensor: None,
             stale_sensor: None,
             motor_fault_bits: 0,
-            currents_a: (self.tick % 3 == 0).then(|| {
+            currents_a: self.tick.is_multiple_of(3).then(|| {
                 (
                     out.wheel_nm * 2.0,
                     out.wheel_nm * 2.0 + Vector3::new(0.01, -0.02, 0.003),
@@ -153,7 +153,7 @@ impl SimLoop {
                 deadline_ns: t_ns,
                 wake_latency_ns: 20_000 + (self.tick * 7919) % 50_000,
                 compute_ns: 30_000 + (self.tick * 104_729) % 20_000,
-                overran: self.tick % 97 == 0,
+                overran: self.tick.is_multiple_of(97),
                 missed_ticks: self.tick / 500,
                 overruns: self.tick / 97 + 1,
             },

@@ -308,10 +308,10 @@ impl EffectPlant {
     fn end_reversed_slips(&mut self) {
         let rolling = self.rolling_rates(&self.x);
         for i in 0..3 {
-            if let WheelMode::Slip { sign } = self.modes[i] {
-                if (self.x[WHEEL_RATE + i] - rolling[i]) * sign <= SLIP_ZERO_RAD_S {
-                    self.stick(i);
-                }
+            if let WheelMode::Slip { sign } = self.modes[i]
+                && (self.x[WHEEL_RATE + i] - rolling[i]) * sign <= SLIP_ZERO_RAD_S
+            {
+                self.stick(i);
             }
         }
     }

@@ -414,19 +414,19 @@ pub fn apply(
         .iter()
         .find(|(p, _)| p.target == Target::Height)
         .map(|(p, v)| (p, *v));
-    if let Some((p, v)) = mass {
-        if v < 0.0 {
-            return Err(bad(p, v, "a mass cannot be negative"));
-        }
+    if let Some((p, v)) = mass
+        && v < 0.0
+    {
+        return Err(bad(p, v, "a mass cannot be negative"));
     }
-    if let Some((p, v)) = height {
-        if v <= 0.0 {
-            return Err(bad(
-                p,
-                v,
-                "the centre of mass must lie above the ball's centre",
-            ));
-        }
+    if let Some((p, v)) = height
+        && v <= 0.0
+    {
+        return Err(bad(
+            p,
+            v,
+            "the centre of mass must lie above the ball's centre",
+        ));
     }
     if mass.is_some() || height.is_some() {
         let m_b1 = mass.map_or(derived.config.m_b1_kg, |(_, v)| v);

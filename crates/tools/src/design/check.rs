@@ -347,11 +347,11 @@ pub fn mimo_state_feedback_figures(
         if f_hz <= band_s_hz && min_sv > 0.0 {
             s_max = s_max.max(1.0 / min_sv);
         }
-        if f_hz >= band_t_hz {
-            if let Some(inv) = i_plus_l.try_inverse() {
-                let t = &l * inv;
-                t_max = t_max.max(t.singular_values().iter().copied().fold(0.0, f64::max));
-            }
+        if f_hz >= band_t_hz
+            && let Some(inv) = i_plus_l.try_inverse()
+        {
+            let t = &l * inv;
+            t_max = t_max.max(t.singular_values().iter().copied().fold(0.0, f64::max));
         }
     }
     (s_max, t_max, modulus)
