@@ -17,6 +17,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+#[path = "layout_common/mod.rs"]
+mod layout_common;
+
 const BBR: &str = env!("CARGO_BIN_EXE_bbr");
 
 fn out_dir(name: &str) -> PathBuf {
@@ -203,6 +206,16 @@ fn a_sim_log_carries_the_robot_in_3d() {
         .collect();
     let texts: Vec<&str> = logs.iter().map(|l| l.message.as_str()).collect();
     assert_eq!(texts, ["controller lqr", "mode balancing"]);
+    // The shipped layout reads only topics the log has: the 3D view, the
+    // tilt, torque, path and timing plots and the log entries.
+    let layout = layout_common::layout();
+    assert_eq!(layout_common::panels(&layout).len(), 6);
+    for t in layout_common::topics(&layout) {
+        assert!(
+            r.messages.contains_key(&t),
+            "the layout reads {t}, not in the log"
+        );
+    }
 }
 
 #[test]

@@ -145,6 +145,25 @@ impl StateMsg {
     }
 }
 
+/// A `bbr.State` message (`/estimate`, `/reference`, `/truth`'s schema) of
+/// `state` at `t_ns`, tick `tick`, as JSON: what the live view
+/// (`bbr foxglove`) sends on the log's topics, so that one layout plots a
+/// log and a running daemon alike. `with_tilt` adds `tilt_rad` (as the
+/// log's `/estimate` has it).
+pub fn state_json(t_ns: u64, tick: u64, state: &StateVector, with_tilt: bool) -> Vec<u8> {
+    let m = StateMsg::new(Timestamp::from_ns(t_ns), tick, state);
+    let m = if with_tilt { m.with_tilt(state) } else { m };
+    // A struct of numbers: serializing it cannot fail.
+    serde_json::to_vec(&m).unwrap_or_default()
+}
+
+/// The JSON schema of `topic` (one of [`TOPICS`]): its name and its text.
+pub fn schema_of(topic: &str) -> Option<(&'static str, Vec<u8>)> {
+    let i = TOPICS.iter().position(|t| *t == topic)?;
+    let (name, schema) = schemas().into_iter().nth(i)?;
+    Some((name, serde_json::to_vec(&schema).ok()?))
+}
+
 #[derive(Serialize)]
 struct TorquesMsg {
     timestamp: Timestamp,

@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod cmd;
 pub mod config_check;
 pub mod design;
+pub mod foxglove;
 pub mod gains;
 pub mod model;
 pub mod number;
@@ -58,6 +59,8 @@ pub enum Command {
     Telemetry(telemetry::TelemetryArgs),
     /// Sends a command to a running daemon: arm, disarm, reset, goto, trajectory, controller.
     Cmd(cmd::CmdArgs),
+    /// A running daemon live in the Foxglove app: its telemetry over the Foxglove WebSocket protocol, the robot in 3D.
+    Foxglove(foxglove::FoxgloveArgs),
 }
 
 /// Runs a parsed command line.
@@ -74,5 +77,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(args) => replay::run(&args),
         Command::Telemetry(args) => telemetry::run(&args),
         Command::Cmd(args) => cmd::run(&args),
+        Command::Foxglove(args) => foxglove::run(&args),
     }
 }

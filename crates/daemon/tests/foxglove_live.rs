@@ -1,0 +1,202 @@
+//! Issue 17, must-show 2: `bbr foxglove` serves a running `bbr run
+//! --virtual` over the Foxglove WebSocket protocol. A client of our own
+//! (tungstenite, subprotocol `foxglove.sdk.v1`, the protocol's JSON and
+//! binary frames as the foxglove crate's server speaks them) subscribes to
+//! the transforms and a plot topic and receives them at the configured
+//! rate for 5 s, each decoding with the schema advertised; the daemon's
+//! summary shows no more missed ticks, and no wake latency beyond the
+//! bound below, than a run without the viewer in the same test.
+
+use foxglove::messages::FrameTransforms;
+use prost::Message as _;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tungstenite::Message;
+use tungstenite::client::IntoClientRequest;
+
+#[path = "layout_common/mod.rs"]
+mod layout_common;
+
+const BBR: &str = env!("CARGO_BIN_EXE_bbr");
+/// The viewer's rate \[Hz\].
+const RATE_HZ: f64 = 50.0;
+
+fn daemon(instance: &str, seconds: u32) -> Child {
+    Command::new(BBR)
+        .args(["run", "--virtual", "--ipc-instance", instance])
+        .args(["--duration", &seconds.to_string(), "--summary-json", "-"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn summary(child: Child) -> Value {
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn f(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"))
+}
+
+#[test]
+fn a_foxglove_client_receives_the_live_robot_at_the_configured_rate() {
+    let pid = std::process::id();
+    // Without a viewer.
+    let alone = summary(daemon(&format!("fxa{pid}"), 8));
+    // With one.
+    let instance = format!("fxb{pid}");
+    let run = daemon(&instance, 10);
+    std::thread::sleep(Duration::from_millis(500));
+    let mut viewer = Command::new(BBR)
+        .args(["foxglove", "--instance", &instance, "--bind", "127.0.0.1:0"])
+        .args(["--rate-hz", &RATE_HZ.to_string(), "--duration", "9"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(viewer.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port: u16 = line
+        .rsplit_once(':')
+        .and_then(|(_, p)| p.split_whitespace().next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    let mut req = format!("ws://127.0.0.1:{port}/")
+        .into_client_request()
+        .unwrap();
+    req.headers_mut()
+        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
+    let stream = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let (mut ws, resp) = tungstenite::client::client(req, stream).unwrap();
+    assert_eq!(
+        resp.headers()["sec-websocket-protocol"].to_str().unwrap(),
+        "foxglove.sdk.v1"
+    );
+    // serverInfo, then the channels.
+    let mut channels: BTreeMap<String, (u64, String, String)> = BTreeMap::new();
+    let start = Instant::now();
+    let mut server_info = None;
+    while channels.len() < 7 && start.elapsed() < Duration::from_secs(5) {
+        match ws.read() {
+            Ok(Message::Text(t)) => {
+                let v: Value = serde_json::from_str(t.as_str()).unwrap();
+                match v["op"].as_str() {
+                    Some("serverInfo") => server_info = Some(v),
+                    Some("advertise") => {
+                        for c in v["channels"].as_array().unwrap() {
+                            channels.insert(
+                                c["topic"].as_str().unwrap().to_string(),
+                                (
+                                    c["id"].as_u64().unwrap(),
+                                    c["schemaName"].as_str().unwrap().to_string(),
+                                    c["encoding"].as_str().unwrap().to_string(),
+                                ),
+                            );
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(e) => panic!("{e}"),
+        }
+    }
+    assert_eq!(server_info.unwrap()["name"], "bbr");
+    assert_eq!(
+        channels["/tf"].1.as_str(),
+        "foxglove.FrameTransforms",
+        "{channels:?}"
+    );
+    assert_eq!(channels["/tf"].2.as_str(), "protobuf");
+    assert_eq!(channels["/scene"].1.as_str(), "foxglove.SceneUpdate");
+    assert_eq!(channels["/log"].1.as_str(), "foxglove.Log");
+    assert_eq!(channels["/estimate"].1.as_str(), "bbr.State");
+    assert_eq!(channels["/estimate"].2.as_str(), "json");
+    // The shipped layout reads only topics the live view has too.
+    for t in layout_common::topics(&layout_common::layout()) {
+        assert!(
+            channels.contains_key(&t),
+            "the layout reads {t}, not served live"
+        );
+    }
+    let sub = serde_json::json!({"op": "subscribe", "subscriptions": [
+        {"id": 1, "channelId": channels["/tf"].0},
+        {"id": 2, "channelId": channels["/estimate"].0},
+    ]});
+    ws.send(Message::text(sub.to_string())).unwrap();
+    // 5 s from the first frame.
+    let mut counts = [0u32; 3];
+    let mut first: Option<Instant> = None;
+    let mut last_tf: Option<FrameTransforms> = None;
+    let deadline = Instant::now() + Duration::from_secs(8);
+    while Instant::now() < deadline && first.is_none_or(|t| t.elapsed() < Duration::from_secs(5)) {
+        match ws.read() {
+            Ok(Message::Binary(b)) => {
+                assert_eq!(b[0], 0x01, "message data");
+                let sub = u32::from_le_bytes(b[1..5].try_into().unwrap());
+                let payload = &b[13..];
+                first.get_or_insert_with(Instant::now);
+                counts[sub as usize] += 1;
+                if sub == 1 {
+                    last_tf = Some(FrameTransforms::decode(payload).unwrap());
+                } else {
+                    let v: Value = serde_json::from_slice(payload).unwrap();
+                    assert!(v["psi_x"].is_number(), "{v}");
+                }
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let _ = ws.close(None);
+    let tf = last_tf.expect("transforms");
+    assert!(tf.transforms.iter().any(|t| t.child_frame_id == "body"));
+    let with = summary(run);
+    let _ = viewer.wait();
+    let want = RATE_HZ * 5.0;
+    println!(
+        "received /tf {} and /estimate {} in 5 s (want {want}); missed ticks {} alone, {} with the viewer; wake p99 {} / {} us",
+        counts[1],
+        counts[2],
+        alone["missed_ticks"],
+        with["missed_ticks"],
+        f(&alone, "wake_latency_p99_us"),
+        f(&with, "wake_latency_p99_us")
+    );
+    for n in [counts[1], counts[2]] {
+        assert!(
+            (f64::from(n) - want).abs() < 0.2 * want,
+            "{n} messages in 5 s at {RATE_HZ} Hz"
+        );
+    }
+    let missed = |v: &Value| v["missed_ticks"].as_u64().unwrap();
+    assert!(missed(&with) <= missed(&alone) + 2, "{with}\n{alone}");
+    // The viewer is another process on a 2-core machine: its wake-ups may
+    // cost the loop tens of microseconds of wake latency at the 99th
+    // percentile, not a tick.
+    let (a, w) = (
+        f(&alone, "wake_latency_p99_us"),
+        f(&with, "wake_latency_p99_us"),
+    );
+    assert!(
+        w <= (2.0 * a).max(a + 500.0),
+        "p99 {w} us with the viewer, {a} us alone"
+    );
+}
