@@ -8,7 +8,7 @@
 //!   none, io on frame,
 //!   robot on core and plant, foxglove on plant, log on robot and
 //!   foxglove, sim on robot, plant and io,
-//!   tools on robot and sim;
+//!   tools on robot, sim and foxglove;
 //! - the daemon crate holds the threads, ports, the config file and the CLI
 //!   only: its top-level modules are `commands`, `config`, `daemon_config`
 //!   and `runtime`.
@@ -201,7 +201,7 @@ fn each_crate_touches_only_what_its_place_allows() {
         ("foxglove", &["plant"][..]),
         ("log", &["core", "plant", "robot", "foxglove"][..]),
         ("sim", &["core", "plant", "robot", "io"][..]),
-        ("tools", &["core", "plant", "robot", "sim"][..]),
+        ("tools", &["core", "plant", "robot", "sim", "foxglove"][..]),
     ]
     .into_iter()
     .collect();

@@ -26,6 +26,7 @@ const TEXT_FLAGS: &[&str] = &[
     "csv",
     "instance",
     "ipc-instance",
+    "bind",
     "imu",
     "motors",
     "param",

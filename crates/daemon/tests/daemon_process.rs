@@ -141,6 +141,22 @@ fn after_sigkill_the_log_is_recovered_but_for_its_last_second() {
 #[test]
 fn another_process_sees_every_sample_and_its_command_acts_within_a_tick() {
     let inst = instance("ipc");
+    let viewer = Command::new(BBR)
+        .args([
+            "telemetry",
+            "--json",
+            "--count",
+            "2000",
+            "--instance",
+            &inst,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("start bbr telemetry");
+    // The viewer is there before the daemon's first tick: it sees tick 0
+    // (a subscriber that joins later starts at the newest sample).
+    std::thread::sleep(Duration::from_millis(300));
     let mut daemon = Command::new(BBR)
         .args([
             "run",
@@ -155,19 +171,6 @@ fn another_process_sees_every_sample_and_its_command_acts_within_a_tick() {
         .stderr(Stdio::inherit())
         .spawn()
         .expect("start bbr run");
-    let viewer = Command::new(BBR)
-        .args([
-            "telemetry",
-            "--json",
-            "--count",
-            "2000",
-            "--instance",
-            &inst,
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("start bbr telemetry");
     std::thread::sleep(Duration::from_secs(5));
     let cmd = Command::new(BBR)
         .args(["cmd", "--instance", &inst, "disarm"])

@@ -13,4 +13,5 @@ pub mod chapter5;
 pub mod design;
 pub mod plot;
 pub mod progress;
+pub mod scene_picture;
 pub mod spectrum;

@@ -31,7 +31,7 @@ pub const NOMINAL_TORQUE_NM: f64 = 1.74;
 /// The embedded font (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`).
 static FONT_TTF: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// The family the embedded font is registered as, and the SVGs name.
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Size of the time plots \[px\].
 const TIME_PLOT_PX: (u32, u32) = (1200, 700);

@@ -17,7 +17,7 @@
 //! are forwarded at `--rate-hz` at most (the newest of each period).
 //! Commands from the app are not taken (`bbr cmd` sends them).
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use bbr_foxglove::{Geometry, TickView, View};
 use bbr_telemetry::{DEFAULT_INSTANCE, TelemetrySample, TelemetrySubscriber};
 use clap::Args;
@@ -44,7 +44,7 @@ pub struct FoxgloveArgs {
     bind: String,
     /// The most samples a second sent to the app (at most 200, the loop's
     /// rate).
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, value_parser = super::number::view_rate_hz)]
     rate_hz: f64,
     /// The robot's config, for its dimensions in the scene (default: the
     /// embedded one).
@@ -221,9 +221,8 @@ fn forward(view: &mut View, channels: &Channels, s: &TelemetrySample, log_time: 
 /// A bad `--bind` or `--rate-hz`, a port that cannot be bound, a config
 /// that does not load, no telemetry service.
 pub fn run(args: &FoxgloveArgs) -> Result<ExitCode> {
-    if !(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= MAX_RATE_HZ) {
-        bail!("--rate-hz {} must be in (0, 200]", args.rate_hz);
-    }
+    // `--rate-hz` is in (0, MAX_RATE_HZ] by its parser.
+    debug_assert!(args.rate_hz > 0.0 && args.rate_hz <= MAX_RATE_HZ);
     let (host, port) = args
         .bind
         .rsplit_once(':')

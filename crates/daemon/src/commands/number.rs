@@ -88,6 +88,11 @@ pub fn weight(text: &str) -> Result<f64, String> {
     in_range(text, 0.0, 1.0e4, true, "")
 }
 
+/// A live view's rate in (0, 200] Hz (at most the loop's).
+pub fn view_rate_hz(text: &str) -> Result<f64, String> {
+    in_range(text, 0.0, 200.0, true, " Hz")
+}
+
 /// The LQR's ρ in (0, 1e6].
 pub fn rho(text: &str) -> Result<f64, String> {
     in_range(text, 0.0, 1.0e6, true, "")
