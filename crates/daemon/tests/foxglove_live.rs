@@ -23,6 +23,9 @@ mod layout_common;
 const BBR: &str = env!("CARGO_BIN_EXE_bbr");
 /// The viewer's rate \[Hz\].
 const RATE_HZ: f64 = 50.0;
+/// The tests run real-time daemons: one at a time, or they measure each
+/// other.
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn daemon(instance: &str, seconds: u32) -> Child {
     Command::new(BBR)
@@ -46,6 +49,7 @@ fn f(v: &Value, k: &str) -> f64 {
 
 #[test]
 fn a_foxglove_client_receives_the_live_robot_at_the_configured_rate() {
+    let _one_at_a_time = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let pid = std::process::id();
     // Without a viewer.
     let alone = summary(daemon(&format!("fxa{pid}"), 8));
@@ -53,67 +57,18 @@ fn a_foxglove_client_receives_the_live_robot_at_the_configured_rate() {
     let instance = format!("fxb{pid}");
     let run = daemon(&instance, 10);
     std::thread::sleep(Duration::from_millis(500));
-    let mut viewer = Command::new(BBR)
-        .args(["foxglove", "--instance", &instance, "--bind", "127.0.0.1:0"])
-        .args(["--rate-hz", &RATE_HZ.to_string(), "--duration", "9"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(viewer.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let port: u16 = line
-        .rsplit_once(':')
-        .and_then(|(_, p)| p.split_whitespace().next()?.parse().ok())
-        .unwrap_or_else(|| panic!("no port in {line:?}"));
-    let mut req = format!("ws://127.0.0.1:{port}/")
-        .into_client_request()
-        .unwrap();
-    req.headers_mut()
-        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
-    let stream = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
-    stream
-        .set_read_timeout(Some(Duration::from_millis(200)))
-        .unwrap();
-    let (mut ws, resp) = tungstenite::client::client(req, stream).unwrap();
-    assert_eq!(
-        resp.headers()["sec-websocket-protocol"].to_str().unwrap(),
-        "foxglove.sdk.v1"
+    let Connected {
+        mut viewer,
+        mut ws,
+        subprotocol,
+        server_info,
+        channels,
+    } = connect(
+        &instance,
+        &["--rate-hz", &RATE_HZ.to_string(), "--duration", "9"],
     );
-    // serverInfo, then the channels.
-    let mut channels: BTreeMap<String, (u64, String, String)> = BTreeMap::new();
-    let start = Instant::now();
-    let mut server_info = None;
-    while channels.len() < 7 && start.elapsed() < Duration::from_secs(5) {
-        match ws.read() {
-            Ok(Message::Text(t)) => {
-                let v: Value = serde_json::from_str(t.as_str()).unwrap();
-                match v["op"].as_str() {
-                    Some("serverInfo") => server_info = Some(v),
-                    Some("advertise") => {
-                        for c in v["channels"].as_array().unwrap() {
-                            channels.insert(
-                                c["topic"].as_str().unwrap().to_string(),
-                                (
-                                    c["id"].as_u64().unwrap(),
-                                    c["schemaName"].as_str().unwrap().to_string(),
-                                    c["encoding"].as_str().unwrap().to_string(),
-                                ),
-                            );
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            Ok(_) => {}
-            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {}
-            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::TimedOut => {}
-            Err(e) => panic!("{e}"),
-        }
-    }
-    assert_eq!(server_info.unwrap()["name"], "bbr");
+    assert_eq!(subprotocol, "foxglove.sdk.v1");
+    assert_eq!(server_info["name"], "bbr");
     assert_eq!(
         channels["/tf"].1.as_str(),
         "foxglove.FrameTransforms",
@@ -199,4 +154,207 @@ fn a_foxglove_client_receives_the_live_robot_at_the_configured_rate() {
         w <= (2.0 * a).max(a + 500.0),
         "p99 {w} us with the viewer, {a} us alone"
     );
+}
+
+type Ws = tungstenite::WebSocket<std::net::TcpStream>;
+
+/// What `connect` found.
+struct Connected {
+    viewer: Child,
+    ws: Ws,
+    /// The subprotocol the server chose.
+    subprotocol: String,
+    server_info: Value,
+    /// Topic → (channel id, schema name, message encoding).
+    channels: BTreeMap<String, (u64, String, String)>,
+}
+
+/// Starts `bbr foxglove` on `instance` with `extra`, connects, and reads
+/// the server's info and the channels it advertises.
+fn connect(instance: &str, extra: &[&str]) -> Connected {
+    let mut viewer = Command::new(BBR)
+        .args(["foxglove", "--instance", instance, "--bind", "127.0.0.1:0"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(viewer.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port: u16 = line
+        .rsplit_once(':')
+        .and_then(|(_, p)| p.split_whitespace().next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    let mut req = format!("ws://127.0.0.1:{port}/")
+        .into_client_request()
+        .unwrap();
+    req.headers_mut()
+        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
+    let stream = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    stream
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let (mut ws, resp) = tungstenite::client::client(req, stream).unwrap();
+    let subprotocol = resp.headers()["sec-websocket-protocol"]
+        .to_str()
+        .unwrap()
+        .to_string();
+    let mut channels = BTreeMap::new();
+    let mut server_info = Value::Null;
+    let start = Instant::now();
+    while channels.len() < 7 && start.elapsed() < Duration::from_secs(5) {
+        let Some(v) = next_text(&mut ws) else {
+            continue;
+        };
+        match v["op"].as_str() {
+            Some("serverInfo") => server_info = v,
+            Some("advertise") => {
+                for c in v["channels"].as_array().unwrap() {
+                    channels.insert(
+                        c["topic"].as_str().unwrap().to_string(),
+                        (
+                            c["id"].as_u64().unwrap(),
+                            c["schemaName"].as_str().unwrap().to_string(),
+                            c["encoding"].as_str().unwrap().to_string(),
+                        ),
+                    );
+                }
+            }
+            _ => {}
+        }
+    }
+    Connected {
+        viewer,
+        ws,
+        subprotocol,
+        server_info,
+        channels,
+    }
+}
+
+/// The next text frame as JSON, if one comes within the read timeout
+/// (binary frames are skipped).
+fn next_text(ws: &mut Ws) -> Option<Value> {
+    match ws.read() {
+        Ok(Message::Text(t)) => serde_json::from_str(t.as_str()).ok(),
+        Ok(_) => None,
+        Err(tungstenite::Error::Io(e))
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+            ) =>
+        {
+            None
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// `/log` entries received within `within`.
+fn log_entries(ws: &mut Ws, within: Duration) -> Vec<String> {
+    let mut out = Vec::new();
+    let end = Instant::now() + within;
+    while Instant::now() < end {
+        match ws.read() {
+            Ok(Message::Binary(b)) if u32::from_le_bytes(b[1..5].try_into().unwrap()) == 9 => {
+                out.push(foxglove::messages::Log::decode(&b[13..]).unwrap().message);
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("{e}"),
+        }
+    }
+    out
+}
+
+/// Commands from the app: only with `--allow-commands`, through `bbr
+/// cmd`'s path and checks (a goto beyond the reference's bounds is the
+/// daemon's refusal, an unknown command the viewer's), each answer a
+/// `/log` entry; without the flag the server refuses the client's channel.
+#[test]
+fn commands_from_the_app_only_when_allowed_and_through_the_daemon_s_checks() {
+    let _one_at_a_time = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let instance = format!("fxc{}", std::process::id());
+    let run = daemon(&instance, 8);
+    std::thread::sleep(Duration::from_millis(500));
+    // Not allowed: the advertisement is answered with an error status.
+    let Connected {
+        viewer: mut plain,
+        mut ws,
+        ..
+    } = connect(&instance, &["--duration", "3"]);
+    let adv = serde_json::json!({"op": "advertise", "channels": [
+        {"id": 1, "topic": "/cmd", "encoding": "json", "schemaName": ""}]});
+    ws.send(Message::text(adv.to_string())).unwrap();
+    let mut refused = None;
+    let end = Instant::now() + Duration::from_secs(3);
+    while refused.is_none() && Instant::now() < end {
+        if let Some(v) = next_text(&mut ws)
+            && v["op"] == "status"
+        {
+            refused = Some(v);
+        }
+    }
+    let refused = refused.expect("a status answer");
+    assert!(
+        refused["message"]
+            .as_str()
+            .unwrap()
+            .contains("clientPublish"),
+        "{refused}"
+    );
+    let _ = ws.close(None);
+    let _ = plain.wait();
+    // Allowed.
+    let Connected {
+        mut viewer,
+        mut ws,
+        channels,
+        ..
+    } = connect(&instance, &["--duration", "5", "--allow-commands"]);
+    let sub = serde_json::json!({"op": "subscribe", "subscriptions": [
+        {"id": 9, "channelId": channels["/log"].0}]});
+    ws.send(Message::text(sub.to_string())).unwrap();
+    ws.send(Message::text(adv.to_string())).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let publish = |ws: &mut Ws, json: &str| {
+        let mut frame = vec![0x01u8];
+        frame.extend_from_slice(&1u32.to_le_bytes());
+        frame.extend_from_slice(json.as_bytes());
+        ws.send(Message::binary(frame)).unwrap();
+    };
+    publish(&mut ws, r#"{"command": "fly"}"#);
+    publish(&mut ws, r#"{"command": "goto", "x_m": 1e9, "y_m": 0.0}"#);
+    publish(&mut ws, r#"{"command": "disarm"}"#);
+    let entries = log_entries(&mut ws, Duration::from_secs(3));
+    println!("{entries:#?}");
+    assert!(
+        entries
+            .iter()
+            .any(|e| e.contains("refused: unknown command \"fly\"")),
+        "{entries:?}"
+    );
+    assert!(
+        entries
+            .iter()
+            .any(|e| e.starts_with("/cmd Goto") && e.contains("refused")),
+        "{entries:?}"
+    );
+    assert!(
+        entries
+            .iter()
+            .any(|e| e.starts_with("/cmd Disarm: accepted at tick")),
+        "{entries:?}"
+    );
+    assert!(entries.iter().any(|e| e == "mode stopped"), "{entries:?}");
+    let _ = ws.close(None);
+    let _ = viewer.wait();
+    let s = summary(run);
+    assert_eq!(s["final_mode"], "stopped", "{s}");
 }

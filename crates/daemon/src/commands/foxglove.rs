@@ -15,10 +15,17 @@
 //! telemetry from its own thread whether anybody listens or not, and a
 //! viewer that comes, goes or stalls changes nothing in its loop. Samples
 //! are forwarded at `--rate-hz` at most (the newest of each period).
-//! Commands from the app are not taken (`bbr cmd` sends them).
+//!
+//! Commands from the app only with `--allow-commands`: the server then
+//! offers the protocol's client publishing, and a JSON message on a client
+//! channel `/cmd` — `{"command": "arm"}`, `"disarm"`, `"reset"`, or
+//! `{"command": "goto", "x_m": X, "y_m": Y}` — goes to the daemon through
+//! the same command path and checks as `bbr cmd` (its own thread, its own
+//! command client), its answer a `/log` entry. Without the flag the server
+//! does not offer publishing, and a client's advertisement is refused.
 
 use anyhow::{Context, Result};
-use bbr_foxglove::{Geometry, TickView, View};
+use bbr_foxglove::{Geometry, Level, TickView, View};
 use bbr_telemetry::{DEFAULT_INSTANCE, TelemetrySample, TelemetrySubscriber};
 use clap::Args;
 use foxglove::{ChannelBuilder, PartialMetadata, RawChannel, Schema, WebSocketServer};
@@ -53,6 +60,102 @@ pub struct FoxgloveArgs {
     /// Stop after this long [s] (default: until interrupted).
     #[arg(long, value_parser = super::number::duration_s)]
     duration: Option<f64>,
+    /// Take arm, disarm, reset and goto from the app (a JSON message on a
+    /// client channel `/cmd`), through `bbr cmd`'s path and checks.
+    #[arg(long)]
+    allow_commands: bool,
+}
+
+/// The client channel the app sends commands on.
+pub const COMMAND_TOPIC: &str = "/cmd";
+
+/// A command from the app, as JSON.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AppCommand {
+    command: String,
+    x_m: Option<f64>,
+    y_m: Option<f64>,
+}
+
+impl AppCommand {
+    fn to_command(&self) -> std::result::Result<bbr_telemetry::Command, String> {
+        use bbr_telemetry::Command;
+        Ok(match (self.command.as_str(), self.x_m, self.y_m) {
+            ("arm", None, None) => Command::Arm,
+            ("disarm", None, None) => Command::Disarm,
+            ("reset", None, None) => Command::Reset,
+            ("goto", Some(x_m), Some(y_m)) => Command::Goto { x_m, y_m },
+            ("goto", _, _) => return Err("goto needs x_m and y_m [m]".into()),
+            (c @ ("arm" | "disarm" | "reset"), _, _) => {
+                return Err(format!("{c} takes no x_m or y_m"));
+            }
+            (other, _, _) => {
+                return Err(format!(
+                    "unknown command {other:?}: arm, disarm, reset or goto"
+                ));
+            }
+        })
+    }
+}
+
+/// The listener of the app's messages: each `/cmd` message, as it came,
+/// to the command thread (the listener must not block).
+struct Listener {
+    to_commands: std::sync::mpsc::Sender<Vec<u8>>,
+}
+
+impl foxglove::websocket::ServerListener for Listener {
+    fn on_message_data(
+        &self,
+        _client: foxglove::websocket::Client,
+        channel: &foxglove::websocket::ClientChannel,
+        payload: &[u8],
+    ) {
+        if channel.topic == COMMAND_TOPIC {
+            let _ = self.to_commands.send(payload.to_vec());
+        }
+    }
+}
+
+/// The command thread: each app message parsed and sent to the daemon as
+/// `bbr cmd` sends it; the answers, in words, back to the main loop.
+fn command_thread(
+    instance: String,
+    from_app: std::sync::mpsc::Receiver<Vec<u8>>,
+    answers: std::sync::mpsc::Sender<(Level, String)>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name("bbr-foxglove-cmd".into())
+        .spawn(move || {
+            let client = bbr_telemetry::CommandClient::create(&instance);
+            for payload in from_app {
+                let answer = match serde_json::from_slice::<AppCommand>(&payload)
+                    .map_err(|e| format!("not a command: {e}"))
+                    .and_then(|c| c.to_command())
+                {
+                    Err(why) => (Level::Warning, format!("{COMMAND_TOPIC}: refused: {why}")),
+                    Ok(cmd) => match &client {
+                        Err(e) => (Level::Error, format!("{COMMAND_TOPIC}: no daemon: {e}")),
+                        Ok(client) => match client.request(&cmd, Duration::from_secs(1)) {
+                            Ok(r) if r.is_accepted() => (
+                                Level::Info,
+                                format!("{COMMAND_TOPIC} {cmd:?}: accepted at tick {}", r.tick),
+                            ),
+                            Ok(r) => (
+                                Level::Warning,
+                                format!("{COMMAND_TOPIC} {cmd:?}: refused: {}", r.reason_str()),
+                            ),
+                            Err(e) => (Level::Error, format!("{COMMAND_TOPIC} {cmd:?}: {e}")),
+                        },
+                    },
+                };
+                eprintln!("bbr foxglove: {}", answer.1);
+                if answers.send(answer).is_err() {
+                    break;
+                }
+            }
+        })
 }
 
 /// The server's channels, by topic.
@@ -233,10 +336,21 @@ pub fn run(args: &FoxgloveArgs) -> Result<ExitCode> {
     let subscriber = TelemetrySubscriber::create(&args.instance)?;
     let ctx = foxglove::Context::new();
     let channels = Channels::new(&ctx)?;
-    let server = WebSocketServer::new()
+    let (to_commands, from_app) = std::sync::mpsc::channel();
+    let (to_main, answers) = std::sync::mpsc::channel();
+    let mut server = WebSocketServer::new()
         .name("bbr")
         .context(&ctx)
-        .bind(host.clone(), port)
+        .bind(host.clone(), port);
+    if args.allow_commands {
+        server = server
+            .capabilities([foxglove::websocket::Capability::ClientPublish])
+            .supported_encodings(["json"])
+            .listener(Arc::new(Listener { to_commands }));
+        command_thread(args.instance.clone(), from_app, to_main)
+            .context("cannot start the command thread")?;
+    }
+    let server = server
         .start_blocking()
         .with_context(|| format!("cannot serve on --bind {}", args.bind))?;
     println!(
@@ -261,6 +375,15 @@ pub fn run(args: &FoxgloveArgs) -> Result<ExitCode> {
             .with_context(|| format!("receiving on {}", subscriber.service()))?
         {
             newest = Some(s);
+        }
+        while let Ok((level, text)) = answers.try_recv() {
+            let t_ns = newest.as_ref().map_or(next_ns, |s| s.t_ns);
+            let log = bbr_foxglove::log_entry(t_ns, level, text);
+            channels.log(
+                bbr_foxglove::TOPIC_LOG,
+                &prost::Message::encode_to_vec(&log),
+                utc_of(&mut zero, t_ns),
+            );
         }
         if let Some(s) = newest.take()
             && s.t_ns >= next_ns
