@@ -205,7 +205,15 @@ fn a_sim_log_carries_the_robot_in_3d() {
         .map(|(_, _, d)| Log::decode(&d[..]).unwrap())
         .collect();
     let texts: Vec<&str> = logs.iter().map(|l| l.message.as_str()).collect();
-    assert_eq!(texts, ["controller lqr", "mode balancing"]);
+    // The simulated robot is let go (the release command) balancing.
+    assert_eq!(
+        texts,
+        [
+            "command release: accepted",
+            "controller lqr",
+            "mode balancing"
+        ]
+    );
     // The shipped layout reads only topics the log has: the 3D view, the
     // tilt, torque, path and timing plots and the log entries.
     let layout = layout_common::layout();
@@ -221,13 +229,15 @@ fn a_sim_log_carries_the_robot_in_3d() {
 #[test]
 fn a_virtual_run_s_log_has_the_fault_at_its_tick() {
     let path = out_dir("foxglove_view").join("run.mcap");
+    let instance = format!("fxv{}", std::process::id());
     let mut child = Command::new(BBR)
         .args([
             "run",
             "--virtual",
             "--duration",
-            "2",
-            "--no-telemetry",
+            "3",
+            "--ipc-instance",
+            &instance,
             "--inject-stdin",
             "--log",
         ])
@@ -244,6 +254,17 @@ fn a_virtual_run_s_log_has_the_fault_at_its_tick() {
         .unwrap()
         .write_all(b"nan_gyro\n")
         .unwrap();
+    // A command, once the fault has come: its entry at the tick it acted.
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let reset = Command::new(BBR)
+        .args(["cmd", "--instance", &instance, "reset"])
+        .output()
+        .unwrap();
+    assert!(
+        reset.status.success(),
+        "{}",
+        String::from_utf8_lossy(&reset.stdout)
+    );
     let out = child.wait_with_output().unwrap();
     assert!(
         out.status.success(),
@@ -253,7 +274,7 @@ fn a_virtual_run_s_log_has_the_fault_at_its_tick() {
     let r = read(&path);
     check_schema(&r, "/tf", "foxglove.FrameTransforms");
     check_schema(&r, "/log", "foxglove.Log");
-    assert!(check_poses(&r, true) >= 390);
+    assert!(check_poses(&r, true) >= 590);
     check_scene(&r, true);
     // The tick the fault came, from /mode.
     let fault = r.messages["/mode"]
@@ -299,4 +320,23 @@ fn a_virtual_run_s_log_has_the_fault_at_its_tick() {
         })
         .unwrap();
     assert_eq!(ts, tf_time, "the entry's timestamp is its tick's");
+    // The reset: noted on /mode and in the log at the same tick.
+    let reset_tick = r.messages["/mode"]
+        .iter()
+        .find_map(|(_, seq, d)| {
+            let v: Value = serde_json::from_slice(d).unwrap();
+            (v["command"] == "reset").then_some((*seq, v["command_accepted"].clone()))
+        })
+        .expect("the reset on /mode");
+    assert_eq!(reset_tick.1, Value::Bool(true));
+    let entry = logs
+        .iter()
+        .find(|(_, _, l)| l.message == "command reset: accepted")
+        .expect("a log entry for the reset");
+    assert_eq!(entry.1, reset_tick.0);
+    assert!(
+        logs.iter()
+            .any(|(_, seq, l)| l.message == "mode idle" && *seq == reset_tick.0),
+        "the reset's mode change at its tick"
+    );
 }

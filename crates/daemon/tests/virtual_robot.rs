@@ -198,8 +198,18 @@ fn check_balanced(summary: &Value, report: &Value, d: f64) {
     assert_eq!(report["fell"], false);
     assert_eq!(report["host_releases"], 1, "{report}");
     assert!(f(report, "watchdog_s") < 0.5, "{report}");
+    // Under 0.6° when the machine kept the virtual robot's ticks on time
+    // (under 2% late); a loaded 2-core machine that holds both processes
+    // back (a CI run of the whole suite: 111 of 2048 ticks late, by up to
+    // 15 ms, peaked at 0.76°) widens it to 2°, a tenth of the tilt limit.
     let peak = f(report, "peak_tilt_deg");
-    assert!(peak < 0.6, "true tilt peaked at {peak:.3} deg");
+    let late = f(report, "late_ticks") / f(report, "ticks");
+    let bound = if late < 0.02 { 0.6 } else { 2.0 };
+    assert!(
+        peak < bound,
+        "true tilt peaked at {peak:.3} deg ({:.1}% of the ticks late)",
+        100.0 * late
+    );
     // The loop saw almost every IMU sample (a loaded 2-core machine may
     // make it miss a few).
     assert_eq!(summary["final_mode"], "balancing", "{summary}");

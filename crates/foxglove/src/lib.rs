@@ -6,7 +6,7 @@
 //! | --- | --- | --- |
 //! | [`TOPIC_TRANSFORMS`] `/tf` | `foxglove.FrameTransforms` | every tick: `world → ball → body` from the estimate, `world → true_ball → true_body` from the true state when the robot is simulated, and `body → wheel_1..3` |
 //! | [`TOPIC_SCENE`] `/scene` | `foxglove.SceneUpdate` | the ball (a sphere), the body (the two cuboids of Sec. 2.7.2) and the wheels (cylinders), drawn in the estimate's frames, the true robot translucent in its own; the reference: its target and its path so far |
-//! | [`TOPIC_LOG`] `/log` | `foxglove.Log` | a line for every mode change, fault and controller change, at its tick |
+//! | [`TOPIC_LOG`] `/log` | `foxglove.Log` | a line for every command taken (accepted or refused), mode change, fault and controller change, at its tick |
 //!
 //! The body is drawn as the model sees it: its frame at the ball's centre,
 //! `world_from_body` = Rz(ψz) Ry(ψy) Rx(−ψx) (`bbr_plant::kinematics`), the
@@ -102,6 +102,9 @@ pub struct TickView<'a> {
     pub fault: Option<&'a str>,
     /// The controller's name.
     pub controller: &'a str,
+    /// The last command taken since the tick before: its name and whether
+    /// it was accepted.
+    pub command: Option<(&'a str, bool)>,
 }
 
 /// One message of the view.
@@ -451,6 +454,18 @@ impl View {
                 )))?;
             }
         }
+        if let Some((name, accepted)) = view.command {
+            let (level, verdict) = if accepted {
+                (Level::Info, "accepted")
+            } else {
+                (Level::Warning, "refused")
+            };
+            emit(ViewMessage::Log(log_entry(
+                view.t_ns,
+                level,
+                format!("command {name}: {verdict}"),
+            )))?;
+        }
         if view.controller != self.controller {
             let first = self.controller.is_empty();
             self.controller = view.controller.to_string();
@@ -527,6 +542,7 @@ mod tests {
             mode: "balancing",
             fault: None,
             controller: "lqr",
+            command: None,
         };
         let tf = frame_transforms(&geometry(), &view);
         assert_eq!(tf.transforms.len(), 5);
@@ -573,6 +589,7 @@ mod tests {
                     mode,
                     fault,
                     controller: "lqr",
+                    command: None,
                 },
                 |m| {
                     got.push(m);

@@ -13,7 +13,7 @@
 //! | `/reference` | `bbr.Reference` | the reference state and `ddx_s`, `ddy_s` \[m/s²\] |
 //! | `/estimate` | `bbr.State` | the estimate (measurement offsets included) and `tilt_rad` |
 //! | `/torques` | `bbr.Torques` | `tau_virtual_x..z`, `wheel_1..3` (allocated), `command_1..3` (after safety) \[N m\], `ramp`, `saturated`, `non_finite` |
-//! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null) |
+//! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null), `command`, `command_accepted` (the last command taken since the tick before, or null) |
 //! | `/loop_timing` | `bbr.LoopTiming` | `deadline_ns`, `wake_latency_ns`, `compute_ns`, `overran`, `missed_ticks`, `overruns`, `log_dropped` |
 //! | `/link` | `bbr.Link` | `silent_sensor`, `stale_sensor`, `motor_fault_bits`, `currents_commanded_a`, `currents_measured_a` |
 
@@ -21,7 +21,7 @@ use crate::json_schema::{STATE_FIELDS, Timestamp, number, state_properties, tilt
 use bbr_core::control::{Reference, StateVector};
 use bbr_robot::control_loop::{ControllerKind, TickOutput};
 use bbr_robot::frame::{MAX_GYRO_SAMPLES, SensorFrame, SimTruth};
-use bbr_robot::loop_record::{LinkStatus, LoopRecord, TickTiming};
+use bbr_robot::loop_record::{CommandKind, CommandNote, LinkStatus, LoopRecord, TickTiming};
 use bbr_robot::safety::{FaultReason, Mode};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -191,6 +191,8 @@ struct ModeMsg {
     fault_kind: &'static str,
     fault_text: String,
     fault: Option<FaultReason>,
+    command: Option<&'static str>,
+    command_accepted: Option<bool>,
 }
 
 #[derive(Serialize)]
@@ -326,6 +328,8 @@ pub(crate) fn encode(
             fault_kind: fault_kind(rec.fault.as_ref()),
             fault_text: rec.fault.map(|f| f.to_string()).unwrap_or_default(),
             fault: rec.fault,
+            command: rec.command.map(|c| c.kind.name()),
+            command_accepted: rec.command.map(|c| c.accepted),
         },
     )?;
     let t = &rec.timing;
@@ -544,6 +548,20 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
             json!({
                 "type": ["object", "null"],
                 "description": "The fault's reason with its fields (kind, and e.g. tilt_rad, limit_rad), or null"
+            }),
+        ),
+        (
+            "command",
+            json!({
+                "type": ["string", "null"],
+                "description": "The last command taken since the tick before (arm, disarm, reset, release, goto, trajectory, controller), or null"
+            }),
+        ),
+        (
+            "command_accepted",
+            json!({
+                "type": ["boolean", "null"],
+                "description": "Whether that command was accepted (null without one)"
             }),
         ),
     ];
@@ -828,6 +846,7 @@ pub(crate) struct TickParts {
     estimate: Option<StateVector>,
     torques: Option<Torques>,
     mode: Option<(Mode, ControllerKind, Option<FaultReason>)>,
+    command: Option<CommandNote>,
     timing: Option<(TickTiming, u64)>,
     link: Option<LinkStatus>,
     t_ns: u64,
@@ -938,6 +957,16 @@ impl TickParts {
                     Value::Null => None,
                     v => Some(fault_of(f, v)?),
                 };
+                // A log from before the field has none.
+                self.command = match f.obj.get("command") {
+                    None | Some(Value::Null) => None,
+                    Some(Value::String(name)) => Some(CommandNote {
+                        kind: CommandKind::from_name(name)
+                            .ok_or_else(|| f.err(format!("unknown command {name:?}")))?,
+                        accepted: f.bool("command_accepted")?,
+                    }),
+                    Some(v) => return Err(f.err(format!("`command` is {v}, not a name"))),
+                };
                 self.mode = Some((mode, c, fault));
             }
             6 => {
@@ -1017,6 +1046,7 @@ impl TickParts {
             link: self.link.ok_or(TOPIC_LINK)?,
             timing,
             log_dropped,
+            command: self.command,
         })
     }
 }

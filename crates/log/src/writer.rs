@@ -360,6 +360,7 @@ fn write_view(
         mode: rec.mode.name(),
         fault: fault.as_deref(),
         controller: rec.controller.name(),
+        command: rec.command.map(|c| (c.kind.name(), c.accepted)),
     };
     view.tick(&tick, |m| {
         let index = bbr_foxglove::TOPICS

@@ -84,4 +84,66 @@ pub struct LoopRecord {
     pub timing: TickTiming,
     /// Records the logging queue has dropped so far (it was full).
     pub log_dropped: u64,
+    /// The last command the supervisor took since the tick before (the
+    /// log's `foxglove.Log` entry of it).
+    pub command: Option<CommandNote>,
+}
+
+/// A command the supervisor took: which, and whether it was accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommandNote {
+    /// Which command.
+    pub kind: CommandKind,
+    /// Accepted (else refused).
+    pub accepted: bool,
+}
+
+/// The kinds of [`crate::supervisor::DaemonCommand`], as the log names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandKind {
+    /// `arm`.
+    Arm,
+    /// `disarm`.
+    Disarm,
+    /// `reset`.
+    Reset,
+    /// `release` (a simulated robot let go).
+    Release,
+    /// `goto`.
+    Goto,
+    /// `trajectory`.
+    Trajectory,
+    /// `controller`.
+    Controller,
+}
+
+impl CommandKind {
+    /// Every kind.
+    pub const ALL: [CommandKind; 7] = [
+        Self::Arm,
+        Self::Disarm,
+        Self::Reset,
+        Self::Release,
+        Self::Goto,
+        Self::Trajectory,
+        Self::Controller,
+    ];
+
+    /// The name in the log.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Arm => "arm",
+            Self::Disarm => "disarm",
+            Self::Reset => "reset",
+            Self::Release => "release",
+            Self::Goto => "goto",
+            Self::Trajectory => "trajectory",
+            Self::Controller => "controller",
+        }
+    }
+
+    /// The kind of `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
 }

@@ -7,7 +7,7 @@
 
 use super::control_loop::{ControlLoop, ControllerKind, Law, LoopFilters};
 use super::frame::SensorFrame;
-use super::loop_record::{LinkStatus, LoopRecord, TickTiming};
+use super::loop_record::{CommandKind, CommandNote, LinkStatus, LoopRecord, TickTiming};
 use super::reference_plan::{MAX_WAYPOINTS, ReferencePlan};
 use super::safety::{Mode, Refusal, Request, Safety, TickFindings};
 use super::settings::safety_ceiling::MAX_COMMANDS_PER_S;
@@ -144,6 +144,8 @@ pub struct Supervisor {
     timed: Option<Timed>,
     last_estimate: StateVector,
     commands: CommandRate,
+    /// The last command taken since the tick before, for its record.
+    noted: Option<CommandNote>,
     tick: u64,
     t_ns: u64,
 }
@@ -182,6 +184,7 @@ impl Supervisor {
             timed: None,
             last_estimate: StateVector::zeros(),
             commands: CommandRate::new(),
+            noted: None,
             tick: 0,
             t_ns: 0,
         }
@@ -234,8 +237,27 @@ impl Supervisor {
         }
     }
 
-    /// Takes a command; it acts from this tick on.
+    /// Takes a command; it acts from this tick on (the next tick's record
+    /// notes it, accepted or refused).
     pub fn command(&mut self, c: DaemonCommand) -> Verdict {
+        let kind = match &c {
+            DaemonCommand::Arm => CommandKind::Arm,
+            DaemonCommand::Disarm => CommandKind::Disarm,
+            DaemonCommand::Reset => CommandKind::Reset,
+            DaemonCommand::Release => CommandKind::Release,
+            DaemonCommand::Goto { .. } => CommandKind::Goto,
+            DaemonCommand::Trajectory { .. } => CommandKind::Trajectory,
+            DaemonCommand::Controller(_) => CommandKind::Controller,
+        };
+        let verdict = self.decide(c);
+        self.noted = Some(CommandNote {
+            kind,
+            accepted: matches!(verdict, Verdict::Accepted),
+        });
+        verdict
+    }
+
+    fn decide(&mut self, c: DaemonCommand) -> Verdict {
         let request = |s: &mut Self, r: Request| match s.safety.request(r) {
             Ok(_) => Verdict::Accepted,
             Err(e) => Verdict::Refused(Self::refusal(r, e)),
@@ -444,6 +466,7 @@ impl Supervisor {
             link: *link,
             timing: *timing,
             log_dropped: 0,
+            command: self.noted.take(),
         };
         self.tick += 1;
         record

@@ -473,6 +473,7 @@ mod tests {
                 mode: "balancing",
                 fault: None,
                 controller: "lqr",
+                command: None,
             },
         );
         let f = frames(&tf);

@@ -271,6 +271,9 @@ fn forward(view: &mut View, channels: &Channels, s: &TelemetrySample, log_time: 
         mode,
         fault: (!detail.is_empty()).then_some(detail),
         controller,
+        // The telemetry carries no commands; the app's own are logged with
+        // their answers.
+        command: None,
     };
     let _ = view.tick::<()>(&tick, |m| {
         channels.log(m.topic(), &m.encode_to_vec(), log_time);

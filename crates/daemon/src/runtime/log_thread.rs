@@ -273,6 +273,7 @@ fn prefault(producer: &mut rtrb::Producer<LoopRecord>, consumer: &mut rtrb::Cons
         ramp: 0.0,
         mode: Mode::Idle,
         fault: None,
+        command: None,
         link: LinkStatus::default(),
         timing: TickTiming::default(),
         log_dropped: 0,

@@ -158,6 +158,10 @@ impl SimLoop {
                 overruns: self.tick / 97 + 1,
             },
             log_dropped: 0,
+            command: (self.tick % 50 == 7).then_some(bbr_robot::loop_record::CommandNote {
+                kind: bbr_robot::loop_record::CommandKind::ALL[(self.tick / 50) as usize % 7],
+                accepted: self.tick % 100 < 50,
+            }),
         };
         self.robot
             .step(&command_nm, &Vector3::zeros(), &ExternalForce::default());
