@@ -51,6 +51,8 @@ pub struct LogWriter {
     view_channels: [u16; 3],
     view_counts: [u64; 3],
     view: Option<bbr_foxglove::View>,
+    /// The last record's tick and log time, for the notes between records.
+    last: (u64, u64, u64),
     stats: WriterStats,
     buf: Vec<u8>,
     gyro: Vec<Xyz>,
@@ -161,6 +163,7 @@ impl LogWriter {
             view_channels,
             view_counts: [0; 3],
             view: geometry.map(bbr_foxglove::View::new),
+            last: (0, 0, 0),
             stats: WriterStats::default(),
             buf: Vec::with_capacity(4096),
             gyro: Vec::with_capacity(bbr_robot::frame::MAX_GYRO_SAMPLES),
@@ -209,6 +212,7 @@ impl LogWriter {
                 source,
             },
         )?;
+        self.last = (rec.tick, rec.t_ns, log_time);
         if let Some(view) = &mut self.view {
             write_view(
                 view,
@@ -221,6 +225,31 @@ impl LogWriter {
             )?;
         }
         self.stats.records += 1;
+        Ok(())
+    }
+
+    /// A `foxglove.Log` entry on `/log` at the last record's tick (a
+    /// warning of the daemon's between two records); nothing without the
+    /// 3D view's channels.
+    pub fn write_note(
+        &mut self,
+        level: bbr_foxglove::Level,
+        message: String,
+    ) -> Result<(), LogError> {
+        if self.view.is_none() {
+            return Ok(());
+        }
+        let (tick, t_ns, log_time) = self.last;
+        let entry = bbr_foxglove::log_entry(t_ns, level, message);
+        write_message(
+            &mut self.writer,
+            &self.path,
+            self.view_channels[2],
+            tick,
+            log_time,
+            &prost::Message::encode_to_vec(&entry),
+        )?;
+        self.view_counts[2] += 1;
         Ok(())
     }
 

@@ -26,6 +26,9 @@ pub const MAX_FLUSH_INTERVAL: Duration = Duration::from_secs(1);
 pub const DEFAULT_QUEUE_LEN: usize = 1000;
 /// How long the thread sleeps when the queue is empty.
 const POLL: Duration = Duration::from_millis(5);
+/// Warnings that may wait for the log thread (more are dropped: they are
+/// on standard error all the same).
+const WARNINGS_WAITING: usize = 64;
 
 const RUNNING: u8 = 0;
 const PAUSE_REQUESTED: u8 = 1;
@@ -299,7 +302,22 @@ fn run(
     // Once stopping: the records still to take (those queued when the stop
     // was seen; a loop that keeps pushing does not hold the thread).
     let mut to_drain: Option<usize> = None;
+    // The daemon's warnings, as `/log` entries between the records.
+    let warnings = crate::logging::log_warnings_to(WARNINGS_WAITING);
     loop {
+        while let Ok((level, text)) = warnings.try_recv() {
+            if error.is_none() {
+                let level = if level == tracing::Level::ERROR {
+                    bbr_foxglove::Level::Error
+                } else {
+                    bbr_foxglove::Level::Warning
+                };
+                if let Err(e) = writer.write_note(level, text) {
+                    shared.failed.store(true, Ordering::Relaxed);
+                    error = Some(e);
+                }
+            }
+        }
         // Read before draining: whatever the loop pushed before asking to
         // stop is in the queue now.
         let stopping = shared.stop.load(Ordering::Acquire);
@@ -363,6 +381,7 @@ fn run(
             std::thread::park_timeout(POLL.min(to_flush).max(Duration::from_micros(100)));
         }
     }
+    crate::logging::stop_logging_warnings();
     if let Some(e) = error {
         return Err(e);
     }
