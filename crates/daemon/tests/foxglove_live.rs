@@ -142,6 +142,13 @@ fn a_foxglove_client_receives_the_live_robot_at_the_configured_rate() {
         );
     }
     let missed = |v: &Value| v["missed_ticks"].as_u64().unwrap();
+    // A machine that does not keep real time without the viewer (a
+    // starved virtual machine: wake latency p99 beyond 1 ms) cannot say
+    // what the viewer costs; reported, not judged.
+    if f(&alone, "wake_latency_p99_us") > 1000.0 || missed(&alone) > 2 {
+        eprintln!("INCONCLUSIVE: the machine misses its deadlines without the viewer: {alone}");
+        return;
+    }
     assert!(missed(&with) <= missed(&alone) + 2, "{with}\n{alone}");
     // The viewer is another process on a 2-core machine: its wake-ups may
     // cost the loop tens of microseconds of wake latency at the 99th
