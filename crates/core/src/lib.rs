@@ -12,6 +12,7 @@
 
 pub mod control;
 pub mod estimate;
+pub mod excitation;
 pub mod filter;
 pub mod lqr;
 pub mod lti;

@@ -60,6 +60,9 @@ pub struct Config {
     /// `[telemetry]`: shared-memory telemetry and commands.
     #[serde(default)]
     pub telemetry: TelemetrySection,
+    /// `[excite]`: the test signal of `--excite SECONDS` (for `bbr identify`).
+    #[serde(default)]
+    pub excite: bbr_core::excitation::ExcitationSettings,
 }
 
 /// A configuration that cannot be used.
@@ -108,6 +111,14 @@ pub enum LoadError {
         origin: String,
         /// The field (below `serial.`) and the rule.
         error: bbr_io::error::ConfigError,
+    },
+    /// A value of the `[excite]` section breaks a rule.
+    #[error("{origin}: {error}")]
+    InvalidExcite {
+        /// The file.
+        origin: String,
+        /// The field and the rule.
+        error: bbr_core::excitation::ExcitationError,
     },
     /// A value breaks a rule.
     #[error("{origin}: {error}")]
@@ -202,7 +213,28 @@ impl Config {
                 origin: origin.to_string(),
                 error,
             })?;
+        config
+            .excite
+            .validate(config.motors.max_torque_nm, config.lqr.loop_rate_hz)
+            .map_err(|error| LoadError::InvalidExcite {
+                origin: origin.to_string(),
+                error,
+            })?;
         Ok(config)
+    }
+
+    /// The `[excite]` test signal for `seconds` (`--excite`), within the
+    /// motors' limit and the loop's rate.
+    pub fn excitation(
+        &self,
+        seconds: f64,
+    ) -> Result<bbr_core::excitation::Excitation, bbr_core::excitation::ExcitationError> {
+        bbr_core::excitation::Excitation::new(
+            &self.excite,
+            seconds,
+            self.motors.max_torque_nm,
+            self.lqr.loop_rate_hz,
+        )
     }
 
     /// Reads, parses and validates a configuration file.

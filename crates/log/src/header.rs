@@ -124,6 +124,16 @@ struct ChoicesJson {
     allocation_yaw_weight: Option<f64>,
     /// The motors' limit \[N m\].
     max_torque_nm: f64,
+    /// The calibration's torque scales (a log from before them: none).
+    #[serde(default = "unit_scales")]
+    torque_scale: [f64; 3],
+    /// The calibration's IMU level offset \[rad\].
+    #[serde(default)]
+    imu_level_offset_rad: [f64; 2],
+}
+
+fn unit_scales() -> [f64; 3] {
+    [1.0; 3]
 }
 
 fn thesis_siso() -> SisoDesignKind {
@@ -149,6 +159,8 @@ impl From<&LoopChoices> for ChoicesJson {
                 AllocationMethod::Qp { yaw_weight } => Some(yaw_weight),
             },
             max_torque_nm: c.max_torque_nm,
+            torque_scale: c.calibration.torque_scale,
+            imu_level_offset_rad: c.calibration.imu_level_offset_rad,
         }
     }
 }
@@ -181,6 +193,10 @@ impl ChoicesJson {
             lqr_feedforward: self.lqr_feedforward,
             allocation,
             max_torque_nm: self.max_torque_nm,
+            calibration: bbr_robot::calibration::Calibration {
+                torque_scale: self.torque_scale,
+                imu_level_offset_rad: self.imu_level_offset_rad,
+            },
             // The MPC's settings are the config's `[mpc]`, in the header's
             // config.
             ..LoopChoices::default()

@@ -12,7 +12,7 @@
 //! | `/truth` | `bbr.Truth` | the true state `x_s .. dpsi_z`, `tilt_rad`, and `applied_1..3` (the simulated motors' torques) \[N m\] |
 //! | `/reference` | `bbr.Reference` | the reference state and `ddx_s`, `ddy_s` \[m/s²\] |
 //! | `/estimate` | `bbr.State` | the estimate (measurement offsets included) and `tilt_rad` |
-//! | `/torques` | `bbr.Torques` | `tau_virtual_x..z`, `wheel_1..3` (allocated), `command_1..3` (after safety) \[N m\], `ramp`, `saturated`, `non_finite` |
+//! | `/torques` | `bbr.Torques` | `tau_virtual_x..z`, `excitation_x..z` (the test signal added to them; absent in logs from before it, read as zero), `wheel_1..3` (allocated), `command_1..3` (after safety) \[N m\], `ramp`, `saturated`, `non_finite` |
 //! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null), `command`, `command_accepted` (the last command taken since the tick before, or null) |
 //! | `/loop_timing` | `bbr.LoopTiming` | `deadline_ns`, `wake_latency_ns`, `compute_ns`, `overran`, `missed_ticks`, `overruns`, `log_dropped` |
 //! | `/link` | `bbr.Link` | `silent_sensor`, `stale_sensor`, `motor_fault_bits`, `currents_commanded_a`, `currents_measured_a` |
@@ -171,6 +171,9 @@ struct TorquesMsg {
     tau_virtual_x: f64,
     tau_virtual_y: f64,
     tau_virtual_z: f64,
+    excitation_x: f64,
+    excitation_y: f64,
+    excitation_z: f64,
     wheel_1: f64,
     wheel_2: f64,
     wheel_3: f64,
@@ -307,6 +310,9 @@ pub(crate) fn encode(
             tau_virtual_x: o.tau_virtual_nm[0],
             tau_virtual_y: o.tau_virtual_nm[1],
             tau_virtual_z: o.tau_virtual_nm[2],
+            excitation_x: o.excitation_nm[0],
+            excitation_y: o.excitation_nm[1],
+            excitation_z: o.excitation_nm[2],
             wheel_1: o.wheel_nm[0],
             wheel_2: o.wheel_nm[1],
             wheel_3: o.wheel_nm[2],
@@ -496,6 +502,18 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
             name,
             number(&format!(
                 "Controller's virtual torque about {axis}, before the filter and the allocation [N m]"
+            )),
+        ));
+    }
+    for (name, axis) in [
+        ("excitation_x", "x"),
+        ("excitation_y", "y"),
+        ("excitation_z", "z"),
+    ] {
+        torques.push((
+            name,
+            number(&format!(
+                "Test signal added to the virtual torque about {axis} after the filter (bbr identify's excitation; 0 when none runs) [N m]"
             )),
         ));
     }
@@ -731,6 +749,10 @@ impl<'a> Fields<'a> {
         }
     }
 
+    fn has(&self, name: &str) -> bool {
+        self.obj.contains_key(name)
+    }
+
     fn get(&self, name: &str) -> Result<&'a Value, DecodeError> {
         self.obj
             .get(name)
@@ -829,6 +851,7 @@ fn mode_of(s: &str) -> Option<Mode> {
 #[derive(Debug)]
 struct Torques {
     tau_virtual_nm: Vector3<f64>,
+    excitation_nm: Vector3<f64>,
     wheel_nm: Vector3<f64>,
     command_nm: Vector3<f64>,
     ramp: f64,
@@ -940,6 +963,12 @@ impl TickParts {
             4 => {
                 self.torques = Some(Torques {
                     tau_virtual_nm: f.vec3(["tau_virtual_x", "tau_virtual_y", "tau_virtual_z"])?,
+                    // Logs from before the excitation have no such fields.
+                    excitation_nm: if f.has("excitation_x") {
+                        f.vec3(["excitation_x", "excitation_y", "excitation_z"])?
+                    } else {
+                        Vector3::zeros()
+                    },
                     wheel_nm: f.vec3(["wheel_1", "wheel_2", "wheel_3"])?,
                     command_nm: f.vec3(["command_1", "command_2", "command_3"])?,
                     ramp: f.f64("ramp")?,
@@ -1017,6 +1046,7 @@ impl TickParts {
         frame.truth = self.truth;
         let Torques {
             tau_virtual_nm,
+            excitation_nm,
             wheel_nm,
             command_nm,
             ramp,
@@ -1035,6 +1065,7 @@ impl TickParts {
             output: TickOutput {
                 estimate: self.estimate.ok_or(TOPIC_ESTIMATE)?,
                 tau_virtual_nm,
+                excitation_nm,
                 wheel_nm,
                 saturated,
                 non_finite,

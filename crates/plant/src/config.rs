@@ -53,6 +53,21 @@ pub struct RobotConfig {
     pub beta_deg: f64,
     /// Gravitational acceleration g \[m/s²\] (Table A.1).
     pub g_m_s2: f64,
+    /// Measured (or identified, `bbr identify --out`) moment of inertia of
+    /// the ball I_S \[kg m²\]; when absent, Eq. 2.53's hollow sphere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_s_kgm2: Option<f64>,
+    /// Measured (or identified) body inertia about its centre of mass, x
+    /// axis \[kg m²\]; when absent, Eq. 3.34's cuboids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_b_x_kgm2: Option<f64>,
+    /// The same about the y axis; when absent, I_B,x (the cuboids are
+    /// symmetric).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_b_y_kgm2: Option<f64>,
+    /// The same about the z axis; when absent, the cuboids' (m_B w_B²/6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_b_z_kgm2: Option<f64>,
 }
 
 /// The `[model]` section: choices about how the robot is modelled.
@@ -66,6 +81,9 @@ pub struct ModelConfig {
 
 /// The heaviest part taken \[kg\].
 pub const MAX_MASS_KG: f64 = 1000.0;
+/// The largest body or ball inertia taken \[kg m²\] (a 1000 kg body of
+/// 10 m has 1e4).
+pub const MAX_BODY_INERTIA_KGM2: f64 = 1.0e4;
 /// The longest length taken \[m\].
 pub const MAX_LENGTH_M: f64 = 10.0;
 /// The largest gear ratio taken.
@@ -106,6 +124,10 @@ impl RobotConfig {
             alpha_deg: 45.0,
             beta_deg: 0.0,
             g_m_s2: 9.81,
+            i_s_kgm2: None,
+            i_b_x_kgm2: None,
+            i_b_y_kgm2: None,
+            i_b_z_kgm2: None,
         }
     }
 
@@ -161,6 +183,22 @@ impl RobotConfig {
                 l,
                 &format!("a length must be in (0, {MAX_LENGTH_M}] m"),
             ));
+        }
+        for (field, value) in [
+            ("i_s_kgm2", self.i_s_kgm2),
+            ("i_b_x_kgm2", self.i_b_x_kgm2),
+            ("i_b_y_kgm2", self.i_b_y_kgm2),
+            ("i_b_z_kgm2", self.i_b_z_kgm2),
+        ] {
+            if let Some(i) = value
+                && !(i.is_finite() && i > 0.0 && i <= MAX_BODY_INERTIA_KGM2)
+            {
+                return Err(invalid(
+                    field,
+                    i,
+                    &format!("a moment of inertia must be in (0, {MAX_BODY_INERTIA_KGM2}] kg m^2"),
+                ));
+            }
         }
         if !(self.alpha_deg.is_finite() && self.alpha_deg > 0.0 && self.alpha_deg < 90.0) {
             return Err(invalid(

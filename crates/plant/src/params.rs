@@ -89,7 +89,9 @@ impl RobotParams {
         let c = config;
         let alpha = c.alpha_deg.to_radians();
         // Eq. 2.53: the ball is a hollow sphere.
-        let i_s = 2.0 * c.m_s_kg * c.r_s_m * c.r_s_m / 3.0;
+        let i_s = c
+            .i_s_kgm2
+            .unwrap_or(2.0 * c.m_s_kg * c.r_s_m * c.r_s_m / 3.0);
         // Eq. 2.66: the omni-wheel is a solid cylinder of radius r_W.
         let i_ow = c.m_ow_kg * c.r_w_m * c.r_w_m / 2.0;
         let i_w = i_ow + c.gear_ratio * c.gear_ratio * c.i_m_kgm2;
@@ -111,9 +113,10 @@ impl RobotParams {
         let i_b1_x = c.m_b1_kg * (w2 + c.h1_m * c.h1_m) / 12.0;
         let i_b2_x = m_b2_tot * (w2 + c.h2_m * c.h2_m) / 12.0;
         let i_b_prime_x = i_b1_x + c.m_b1_kg * d_b1 * d_b1 + i_b2_x + m_b2_tot * d_b2 * d_b2;
-        let i_b_z = (c.m_b1_kg + m_b2_tot) * w2 / 6.0;
+        let i_b_z = c.i_b_z_kgm2.unwrap_or((c.m_b1_kg + m_b2_tot) * w2 / 6.0);
         // Eq. 3.34, with the l in use (as Table A.1 does: 0.876 kg m² needs l = 0.405 m).
-        let i_b_x = i_b_prime_x - m_b * l * l;
+        let i_b_x = c.i_b_x_kgm2.unwrap_or(i_b_prime_x - m_b * l * l);
+        let i_b_y = c.i_b_y_kgm2.unwrap_or(i_b_x);
         // The 2D model's body (Sec. 2.7.2): the drive is not part of it.
         let m_b_2d = c.m_b1_kg + c.m_b2_kg;
         let i_b2_2d = c.m_b2_kg * (w2 + c.h2_m * c.h2_m) / 12.0;
@@ -135,7 +138,7 @@ impl RobotParams {
             m_b,
             l,
             i_b_x,
-            i_b_y: i_b_x,
+            i_b_y,
             i_b_z,
             r_w: c.r_w_m,
             i_w,
@@ -179,7 +182,11 @@ impl RobotParams {
                 "i_s",
                 m.i_s,
                 "kg m^2",
-                "Eq. 2.53 (hollow sphere, = Table 6.1)",
+                if c.i_s_kgm2.is_some() {
+                    "config (i_s_kgm2: measured or identified)"
+                } else {
+                    "Eq. 2.53 (hollow sphere, = Table 6.1)"
+                },
             ),
             e("m_b1", c.m_b1_kg, "kg", "Table A.1"),
             e("m_b2", c.m_b2_kg, "kg", "Table A.1"),
@@ -203,9 +210,36 @@ impl RobotParams {
                 },
             ),
             e("i_b_prime_x", self.i_b_prime_x, "kg m^2", "Eq. 3.30-3.32"),
-            e("i_b_x", m.i_b_x, "kg m^2", "Eq. 3.34"),
-            e("i_b_y", m.i_b_y, "kg m^2", "Eq. 3.34"),
-            e("i_b_z", m.i_b_z, "kg m^2", "Eq. 3.30-3.32 (z)"),
+            e(
+                "i_b_x",
+                m.i_b_x,
+                "kg m^2",
+                if c.i_b_x_kgm2.is_some() {
+                    "config (i_b_x_kgm2: measured or identified)"
+                } else {
+                    "Eq. 3.34"
+                },
+            ),
+            e(
+                "i_b_y",
+                m.i_b_y,
+                "kg m^2",
+                if c.i_b_y_kgm2.is_some() {
+                    "config (i_b_y_kgm2: measured or identified)"
+                } else {
+                    "Eq. 3.34"
+                },
+            ),
+            e(
+                "i_b_z",
+                m.i_b_z,
+                "kg m^2",
+                if c.i_b_z_kgm2.is_some() {
+                    "config (i_b_z_kgm2: measured or identified)"
+                } else {
+                    "Eq. 3.30-3.32 (z)"
+                },
+            ),
             e("m_ow", c.m_ow_kg, "kg", "Table A.1"),
             e("m_gh", c.m_gh_kg, "kg", "Table A.1"),
             e("m_m", c.m_m_kg, "kg", "Table A.1"),

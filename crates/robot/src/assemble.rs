@@ -51,6 +51,9 @@ pub struct LoopChoices {
     pub mpc: MpcConfig,
     /// The motors' limit, per wheel (`[motors] max_torque_nm`) \[N m\].
     pub max_torque_nm: f64,
+    /// The torque scales and the IMU's level offset the loop undoes
+    /// (`[motors] torque_scale`, `[controller] imu_level_offset_deg`).
+    pub calibration: crate::calibration::Calibration,
 }
 
 impl Default for LoopChoices {
@@ -68,6 +71,7 @@ impl Default for LoopChoices {
             accel_compensation: AccelCompensation::default(),
             mpc: MpcConfig::default(),
             max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
+            calibration: crate::calibration::Calibration::default(),
         }
     }
 }
@@ -287,7 +291,14 @@ fn build_loop_with(
     };
     let allocation = Allocation::new(m, choices.max_torque_nm, choices.allocation)
         .ok_or_else(|| anyhow::anyhow!("invalid torque limit or allocation settings"))?;
-    Ok(ControlLoop::new(estimator, law, fir, allocation))
+    Ok(
+        ControlLoop::new(estimator, law, fir, allocation).with_calibration(
+            crate::calibration::AppliedCalibration::new(
+                &choices.calibration,
+                choices.max_torque_nm,
+            ),
+        ),
+    )
 }
 
 /// The SISO plants of a model.

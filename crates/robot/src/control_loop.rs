@@ -4,11 +4,13 @@
 //! when it is stepped inline, as `bbr sim` does; on the robot it has its own
 //! thread, see `mpc_thread`).
 
+use super::calibration::AppliedCalibration;
 use super::estimator::Estimator;
 use super::frame::SensorFrame;
 use super::mpc::{MpcCounters, MpcTracker};
 use bbr_core::control::allocate::Allocated;
 use bbr_core::control::{Allocation, ControlLaw, LqrLaw, Reference, SisoLaw, StateVector};
+use bbr_core::excitation::Excitation;
 use bbr_core::filter::Fir;
 use bbr_core::mpc::ReferencePreview;
 use nalgebra::Vector3;
@@ -118,6 +120,9 @@ pub struct TickOutput {
     pub estimate: StateVector,
     /// The controller's virtual torques \[N m\].
     pub tau_virtual_nm: Vector3<f64>,
+    /// The excitation added to them (`bbr identify`'s test signal; zero
+    /// when none runs) \[N m\].
+    pub excitation_nm: Vector3<f64>,
     /// The wheel torques to command \[N m\].
     pub wheel_nm: Vector3<f64>,
     /// Whether the allocation limited a wheel.
@@ -154,6 +159,13 @@ pub struct ControlLoop {
     /// The wheel torques allocated at the last tick (after the limit) \[N m\].
     last_wheel_nm: Vector3<f64>,
     ticks: u64,
+    /// The test signal on the virtual torques, if one is set.
+    excitation: Option<Excitation>,
+    /// The test signal's value for the next tick as a log recorded it (a
+    /// replay), in place of the signal.
+    replayed_excitation: Option<Vector3<f64>>,
+    /// The IMU's level offset and the wheels' torque scales, undone.
+    calibration: AppliedCalibration,
 }
 
 impl ControlLoop {
@@ -173,6 +185,42 @@ impl ControlLoop {
             last_tau_virtual_nm: Vector3::zeros(),
             last_wheel_nm: Vector3::zeros(),
             ticks: 0,
+            excitation: None,
+            replayed_excitation: None,
+            calibration: AppliedCalibration::new(
+                &crate::calibration::Calibration::default(),
+                f64::INFINITY,
+            ),
+        }
+    }
+
+    /// The loop with `calibration` undone on its readings and commands
+    /// (see [`crate::calibration`]).
+    pub fn with_calibration(mut self, calibration: AppliedCalibration) -> Self {
+        self.calibration = calibration;
+        self
+    }
+
+    /// Sets the test signal added to the virtual torques (`None`: none).
+    pub fn set_excitation(&mut self, excitation: Option<Excitation>) {
+        self.excitation = excitation;
+    }
+
+    /// The test signal, if one is set.
+    pub fn excitation(&self) -> Option<&Excitation> {
+        self.excitation.as_ref()
+    }
+
+    /// The test signal's value for the next tick, as the log recorded it
+    /// (`bbr replay`): the replayed loop adds what the daemon's added.
+    pub fn replay_excitation(&mut self, excitation_nm: Vector3<f64>) {
+        self.replayed_excitation = Some(excitation_nm);
+    }
+
+    /// Ends the test signal at `t_ns` (a fault, a stop command).
+    pub fn stop_excitation(&mut self, t_ns: u64) {
+        if let Some(e) = &mut self.excitation {
+            e.stop_at(t_ns);
         }
     }
 
@@ -271,6 +319,7 @@ impl ControlLoop {
         measurement_offset: &StateVector,
     ) -> TickOutput {
         self.ticks += 1;
+        let frame = &self.calibration.frame(frame);
         let estimate = self.estimator.update_with_wheel_torques(
             frame,
             &self.last_tau_virtual_nm,
@@ -299,10 +348,18 @@ impl ControlLoop {
         let raw = self
             .law
             .update(&to_heading_frame(&estimate, yaw), &reference_h, tau_ff_nm);
-        let tau = match &mut self.torque_filter {
+        let filtered = match &mut self.torque_filter {
             Some(f) => f.step(raw),
             None => raw,
         };
+        // The test signal joins after the law and its filter, before the
+        // allocation and the safety limits.
+        let excitation_nm = match (self.replayed_excitation.take(), &mut self.excitation) {
+            (Some(logged), _) => logged,
+            (None, Some(e)) => e.at(frame.t_ns),
+            (None, None) => Vector3::zeros(),
+        };
+        let tau = filtered + excitation_nm;
         let non_finite =
             !(estimate.iter().all(|v| v.is_finite()) && tau.iter().all(|v| v.is_finite()));
         let Allocated {
@@ -317,10 +374,13 @@ impl ControlLoop {
             self.allocation.allocate(&tau)
         };
         self.last_tau_virtual_nm = if non_finite { Vector3::zeros() } else { tau };
-        self.last_wheel_nm = wheel_nm;
+        // The command that gives the allocated torques on these wheels.
+        let (wheel_nm, gives_nm) = self.calibration.command(&wheel_nm);
+        self.last_wheel_nm = gives_nm;
         TickOutput {
             estimate,
             tau_virtual_nm: raw,
+            excitation_nm,
             wheel_nm,
             saturated,
             non_finite,

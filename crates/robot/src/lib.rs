@@ -14,6 +14,7 @@
 //! physics (`bbr-plant`), control mathematics (`bbr-core`).
 
 pub mod assemble;
+pub mod calibration;
 pub mod clock;
 pub mod control_loop;
 pub mod driver;

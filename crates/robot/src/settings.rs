@@ -91,6 +91,11 @@ pub struct ControllerSection {
     /// torque of tick k acts from tick k + 1; at most
     /// [`MAX_COMPUTATION_DELAY_TICKS`]).
     pub computation_delay_ticks: u32,
+    /// The IMU board's roll and pitch against the body \[deg\] (as `bbr
+    /// identify` finds them, with the accelerometer's bias over g); the
+    /// loop turns the readings back before the estimator (each within
+    /// ±10°).
+    pub imu_level_offset_deg: [f64; 2],
 }
 
 /// The longest computation delay the design check accepts \[ticks\]
@@ -110,11 +115,20 @@ impl Default for ControllerSection {
             allocation: AllocationKind::Clip,
             yaw_weight: None,
             computation_delay_ticks: 1,
+            imu_level_offset_deg: [0.0; 2],
         }
     }
 }
 
 impl ControllerSection {
+    /// The calibration of this section and `motors`.
+    pub fn calibration(&self, motors: &MotorsSection) -> crate::calibration::Calibration {
+        crate::calibration::Calibration {
+            torque_scale: motors.torque_scale,
+            imu_level_offset_rad: self.imu_level_offset_deg.map(f64::to_radians),
+        }
+    }
+
     /// Checks the rules the types do not.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.estimator == EstimatorKind::Truth {
@@ -124,6 +138,7 @@ impl ControllerSection {
                 "the true state exists only in simulation: use complementary or kalman",
             ));
         }
+        self.calibration(&MotorsSection::default()).validate()?;
         if self.computation_delay_ticks > MAX_COMPUTATION_DELAY_TICKS {
             return Err(invalid(
                 "controller.computation_delay_ticks",
@@ -469,19 +484,28 @@ pub struct MotorsSection {
     /// The largest wheel torque the motors give \[N m\] (Eq. 4.6: 3.75,
     /// a 4.06 A current limit).
     pub max_torque_nm: f64,
+    /// The torque each wheel gives per torque commanded (as `bbr identify`
+    /// finds it; each in \[0.5, 1.5\]); the loop divides its commands by it.
+    pub torque_scale: [f64; 3],
 }
 
 impl Default for MotorsSection {
     fn default() -> Self {
         Self {
             max_torque_nm: bbr_plant::sensors::profile::THESIS_MAX_TORQUE_NM,
+            torque_scale: [1.0; 3],
         }
     }
 }
 
 impl MotorsSection {
-    /// Checks the limit.
+    /// Checks the limit and the scales.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        crate::calibration::Calibration {
+            torque_scale: self.torque_scale,
+            ..crate::calibration::Calibration::default()
+        }
+        .validate()?;
         let v = self.max_torque_nm;
         if !(v.is_finite() && v > 0.0 && v <= MAX_MOTOR_TORQUE_NM) {
             return Err(invalid(

@@ -211,6 +211,12 @@ impl Supervisor {
         &self.control
     }
 
+    /// Sets the test signal on the virtual torques (`bbr identify`'s
+    /// excitation); it ends when balancing ends.
+    pub fn set_excitation(&mut self, excitation: Option<bbr_core::excitation::Excitation>) {
+        self.control.set_excitation(excitation);
+    }
+
     /// The safety mode.
     pub fn mode(&self) -> Mode {
         self.safety.mode()
@@ -446,6 +452,11 @@ impl Supervisor {
         self.control.scale_applied_torque(ramp);
         if output.estimate.iter().all(|v| v.is_finite()) {
             self.last_estimate = output.estimate;
+        }
+        // The test signal ends with balancing (a fault, a stop): it never
+        // resumes by itself.
+        if was_balancing && self.safety.mode() != Mode::Balancing {
+            self.control.stop_excitation(t_ns);
         }
         if !was_balancing && self.safety.mode() == Mode::Balancing {
             let e = &self.last_estimate;

@@ -50,6 +50,9 @@ pub struct SimRobot {
     last_motor: MotorOutput,
     t_ns: u64,
     tick_ns: u64,
+    /// Torque reaching each wheel per torque the motors give
+    /// (`[plant.motor] torque_scale`; ones: as believed).
+    torque_scale: Vector3<f64>,
 }
 
 impl SimRobot {
@@ -97,6 +100,7 @@ impl SimRobot {
             },
             t_ns: 0,
             tick_ns: (tick_s * 1e9).round() as u64,
+            torque_scale: Vector3::repeat(1.0),
         };
         robot.last_truth = robot.truth(&Vector3::zeros(), &ExternalForce::default());
         robot.last_imu = robot.imu.sample(&robot.last_truth);
@@ -153,7 +157,9 @@ impl SimRobot {
         torque_offset_nm: &Vector3<f64>,
         push: &ExternalForce,
     ) {
-        let motor = self.motors.step(command_nm);
+        let mut motor = self.motors.step(command_nm);
+        motor.torque_nm.component_mul_assign(&self.torque_scale);
+        motor.torque_end_nm.component_mul_assign(&self.torque_scale);
         let applied = motor.torque_nm + torque_offset_nm;
         let start_truth = self.last_truth;
         let mut rates = start_truth.wheel_rates_rad_s;
@@ -305,6 +311,8 @@ impl SimRobot {
         profile: &SensorProfile,
         seed: u64,
     ) -> Result<Self, ConfigError> {
+        effects.motor.validate()?;
+        self.torque_scale = Vector3::from(effects.motor.torque_scale);
         if effects.is_off() {
             return Ok(self);
         }

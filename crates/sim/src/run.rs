@@ -77,7 +77,7 @@ pub fn build_supervisor(setup: &SimSetup, scenario: &Scenario) -> anyhow::Result
     let model = BallBot::new(setup.params, setup.kinematics);
     // The MPC's planner is stepped on the simulated clock: deterministic.
     let control = build_loop(&model, &setup.lqr, &setup.choices, &setup.profile)?;
-    let supervisor = supervise(
+    let mut supervisor = supervise(
         control,
         &model,
         &setup.lqr,
@@ -86,6 +86,7 @@ pub fn build_supervisor(setup: &SimSetup, scenario: &Scenario) -> anyhow::Result
         setup.reference,
         &[],
     )?;
+    supervisor.set_excitation(scenario.excitation);
     Ok(supervisor.with_timed_reference(Box::new(scenario.clone()), setup.choices.mpc.step_s))
 }
 

@@ -93,6 +93,8 @@ pub struct Scenario {
     /// The body's initial rates ψ̇x, ψ̇y, ψ̇z \[rad/s\] (default none; an
     /// analysis excites every mode with them).
     pub initial_rates_rad_s: [f64; 3],
+    /// A test signal on the virtual torques (`--excite`; default none).
+    pub excitation: Option<bbr_core::excitation::Excitation>,
     profile: Option<PlanarMotionProfile>,
     move_start_s: f64,
 }
@@ -123,6 +125,7 @@ impl Scenario {
             yaw_target_rad: 0.0,
             initial_tilt_rad: INVERSE_STEP_RAD,
             initial_rates_rad_s: [0.0; 3],
+            excitation: None,
             profile,
             move_start_s: if kind == ScenarioKind::Demo {
                 DEMO_MOVE_START_S

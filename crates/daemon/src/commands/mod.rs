@@ -12,6 +12,7 @@ pub mod gains;
 pub mod model;
 pub mod model_planar;
 pub mod number;
+pub mod plant_config;
 pub mod replay;
 pub mod run;
 pub mod sim;

@@ -141,6 +141,16 @@ pub struct RunArgs {
     /// The virtual robot's sensor noise.
     #[arg(long, value_enum, default_value = "thesis")]
     noise: NoiseKind,
+    /// Simulate (with --virtual) a robot that differs from the one the
+    /// controller is designed on: FILE's `[robot]` and `[plant]` for the
+    /// plant, `--config`'s for the design (default: the same robot).
+    #[arg(long, requires = "virtual_robot")]
+    plant_config: Option<PathBuf>,
+    /// Run the config's `[excite]` test signal on the virtual torques for
+    /// SECONDS, from its `start_s` after the loop starts (for `bbr
+    /// identify`); it ends with balancing.
+    #[arg(long, value_name = "SECONDS", value_parser = super::number::duration_s)]
+    excite: Option<f64>,
     /// The virtual robot's noise seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -493,6 +503,7 @@ fn loop_choices(args: &RunArgs, loaded: &super::model::Loaded) -> Result<LoopCho
         allocation: c.allocation_method(),
         mpc: loaded.config.mpc.clone(),
         max_torque_nm: loaded.config.motors.max_torque_nm,
+        calibration: loaded.config.controller.calibration(&loaded.config.motors),
         accel_compensation: AccelCompensation::default(),
     })
 }
@@ -557,19 +568,24 @@ fn open_link(
         if args.initial_tilt_deg != 0.0 {
             x0[2] = args.initial_tilt_deg.to_radians();
         }
+        let plant = super::plant_config::load(
+            "bbr run --virtual",
+            args.plant_config.as_deref(),
+            &loaded.config,
+        )?;
         let robot = SimRobot::new(
-            loaded.params.model,
+            plant.params.unwrap_or(loaded.params.model),
             loaded.model.kinematics(),
             profile,
             args.seed,
             x0,
             rate_hz,
         )?
-        .with_effects(&loaded.config.plant, profile, args.seed)?;
+        .with_effects(&plant.effects, profile, args.seed)?;
         let link = VirtualLink::new(
             robot,
             profile.motor.wheel_torque_constant_nm_a,
-            bbr_sim::run::followed_delay_samples(profile, &loaded.config.plant),
+            bbr_sim::run::followed_delay_samples(profile, &plant.effects),
         );
         let link = match scenario {
             Some(s) => link.with_scenario(s),
@@ -823,6 +839,14 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     let choices = loop_choices(args, &loaded)?;
     let mut supervisor = build_supervisor(&loaded, &choices, &profile, args.max_tilt_deg)?;
+    if let Some(seconds) = args.excite {
+        supervisor.set_excitation(Some(
+            loaded
+                .config
+                .excitation(seconds)
+                .map_err(|e| anyhow::anyhow!("--excite {seconds}: {e}"))?,
+        ));
+    }
     // The simulated robot is let go balancing, as `bbr sim` starts; the
     // robot is armed and starts balancing once upright.
     let start = if args.virtual_robot {

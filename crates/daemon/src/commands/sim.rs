@@ -50,6 +50,10 @@ pub struct SimArgs {
     /// The sensors' noise.
     #[arg(long, value_enum, default_value = "off")]
     noise: NoiseKind,
+    /// Run the config's `[excite]` test signal on the virtual torques for
+    /// SECONDS, from its `start_s` (for `bbr identify`).
+    #[arg(long, value_name = "SECONDS", value_parser = super::number::duration_s)]
+    excite: Option<f64>,
     /// Simulated duration [s] (default per scenario).
     #[arg(long, value_parser = super::number::duration_s)]
     duration: Option<f64>,
@@ -168,40 +172,6 @@ fn print_summary(s: &Summary) {
     }
 }
 
-/// Names, on standard error, the parameters in which the simulated robot
-/// (`--plant-config`) differs from the design's.
-fn print_plant_differences(
-    design: &bbr_plant::RobotParams,
-    plant: &bbr_plant::RobotParams,
-    file: Option<&std::path::Path>,
-) {
-    let theirs = plant.entries();
-    let diffs: Vec<String> = design
-        .entries()
-        .iter()
-        .zip(&theirs)
-        .filter(|(a, b)| a.key == b.key && a.value != b.value)
-        .map(|(a, b)| {
-            format!(
-                "{} {:.6} -> {:.6} ({:+.1}%)",
-                a.key,
-                a.value,
-                b.value,
-                100.0 * (b.value - a.value) / a.value.abs().max(f64::MIN_POSITIVE)
-            )
-        })
-        .collect();
-    eprintln!(
-        "bbr sim: the simulated robot is {}'s, the controller is designed on --config's; they differ in {}",
-        file.map_or("?".into(), |f| f.display().to_string()),
-        if diffs.is_empty() {
-            "nothing".to_string()
-        } else {
-            diffs.join(", ")
-        }
-    );
-}
-
 /// Runs `bbr sim`.
 pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     let loaded = args.model.load()?;
@@ -229,21 +199,8 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
         }
     }
     // The simulated robot, where it is not the one the design believes.
-    let plant_config = match &args.plant_config {
-        Some(path) => Some(crate::config::Config::load(path)?),
-        None => None,
-    };
-    let plant_params = match &plant_config {
-        Some(c) => {
-            let p = c.robot_params()?;
-            print_plant_differences(&loaded.params, &p, args.plant_config.as_deref());
-            Some(p.model)
-        }
-        None => None,
-    };
-    let plant_section = plant_config
-        .as_ref()
-        .map_or(loaded.config.plant, |c| c.plant);
+    let plant = super::plant_config::load("bbr sim", args.plant_config.as_deref(), &loaded.config)?;
+    let (plant_params, plant_section) = (plant.params, plant.effects);
     let setup = SimSetup {
         params: *loaded.model.params(),
         kinematics: loaded.model.kinematics(),
@@ -267,6 +224,7 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
             },
             mpc: loaded.config.mpc.clone(),
             max_torque_nm: loaded.config.motors.max_torque_nm,
+            calibration: loaded.config.controller.calibration(&loaded.config.motors),
             accel_compensation: args.accel_compensation,
         },
         profile,
@@ -297,6 +255,14 @@ pub fn run(args: &SimArgs) -> Result<std::process::ExitCode> {
     if let Some(t) = &args.torque_offset {
         let v = super::model::parse_list("--torque-offset", t, 3)?;
         scenario.torque_offset_nm = nalgebra::Vector3::new(v[0], v[1], v[2]);
+    }
+    if let Some(seconds) = args.excite {
+        scenario.excitation = Some(
+            loaded
+                .config
+                .excitation(seconds)
+                .map_err(|e| anyhow::anyhow!("--excite {seconds}: {e}"))?,
+        );
     }
     if let Some(y) = args.yaw_deg {
         if controller == ControllerKind::Mpc && y != 0.0 {

@@ -268,6 +268,7 @@ fn prefault(producer: &mut rtrb::Producer<LoopRecord>, consumer: &mut rtrb::Cons
         output: TickOutput {
             estimate: StateVector::zeros(),
             tau_virtual_nm: Vector3::zeros(),
+            excitation_nm: Vector3::zeros(),
             wheel_nm: Vector3::zeros(),
             saturated: false,
             non_finite: false,

@@ -1,7 +1,8 @@
 //! Replaying a logged run: the loop rebuilt from the log's header exactly
 //! as the daemon built it ([`build_loop`] with the logged configuration,
 //! kinematics, sensor profile and choices), fed each logged tick's sensor
-//! frame and reference (no measurement offset: the daemon uses none),
+//! frame, reference and test signal (`--excite`; no measurement offset:
+//! the daemon uses none),
 //! switching the controller in place where the log shows a switch, and its
 //! outputs compared with the logged ones bit for bit.
 //!
@@ -284,6 +285,8 @@ impl Replayer {
             self.switch_controller(rec.controller)?;
             self.report.controller_switches += 1;
         }
+        // The test signal is an input the log recorded, as the reference.
+        self.control.replay_excitation(rec.output.excitation_nm);
         let out = self
             .control
             .tick(&rec.frame, &rec.reference, &rec.measurement_offset);

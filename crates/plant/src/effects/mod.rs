@@ -90,7 +90,7 @@ pub use deformation::DeformationSettings;
 pub use losses::LossSettings;
 pub use motor_lag::{Drive, DriveSettings};
 pub use plant::{ContactForces, EffectPlant, EffectState};
-pub use sensor_errors::{SensorErrorSettings, SensorErrors};
+pub use sensor_errors::{SensorErrorSettings, SensorErrors, body_from_board};
 
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};

@@ -63,6 +63,16 @@ pub struct DriveSettings {
     /// Cogging periods per wheel turn (0..=1e4).
     #[serde(default)]
     pub cogging_periods_per_wheel_rev: f64,
+    /// Torque reaching each wheel per torque commanded (each in
+    /// \[0.5, 1.5\]): the motors' torque constants against the value the
+    /// controller believes. It acts whether or not `enabled` is set (the
+    /// simulated robot scales its motors' torque; 1 = as believed).
+    #[serde(default = "unit_scale")]
+    pub torque_scale: [f64; 3],
+}
+
+fn unit_scale() -> [f64; 3] {
+    [1.0; 3]
 }
 
 fn default_bandwidth() -> f64 {
@@ -79,6 +89,7 @@ impl Default for DriveSettings {
             ripple_periods_per_wheel_rev: 0.0,
             cogging_nm: 0.0,
             cogging_periods_per_wheel_rev: 0.0,
+            torque_scale: unit_scale(),
         }
     }
 }
@@ -94,6 +105,7 @@ impl DriveSettings {
             ripple_periods_per_wheel_rev: 6.0 * 27.57,
             cogging_nm: 0.02,
             cogging_periods_per_wheel_rev: 12.0 * 27.57,
+            torque_scale: unit_scale(),
         }
     }
 
@@ -109,6 +121,9 @@ impl DriveSettings {
             1e4,
         )?;
         check_range("motor.cogging_nm", self.cogging_nm, 0.0, 5.0)?;
+        for (k, v) in self.torque_scale.iter().enumerate() {
+            check_range(&format!("motor.torque_scale[{k}]"), *v, 0.5, 1.5)?;
+        }
         check_range(
             "motor.cogging_periods_per_wheel_rev",
             self.cogging_periods_per_wheel_rev,

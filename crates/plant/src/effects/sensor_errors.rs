@@ -29,6 +29,18 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 
+/// body_from_board of an IMU board turned by a roll `roll_rad` about the
+/// body's x axis and a pitch `pitch_rad` about its y axis:
+/// R_y(θ) R_x(φ). The one convention of the simulated board, the loop's
+/// calibration and `bbr identify`.
+pub fn body_from_board(roll_rad: f64, pitch_rad: f64) -> Matrix3<f64> {
+    let (sr, cr) = roll_rad.sin_cos();
+    let (sp, cp) = pitch_rad.sin_cos();
+    let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cr, -sr, 0.0, sr, cr);
+    let ry = Matrix3::new(cp, 0.0, sp, 0.0, 1.0, 0.0, -sp, 0.0, cp);
+    ry * rx
+}
+
 /// `[plant.sensors]`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -101,14 +113,14 @@ impl SensorErrors {
     /// The imperfections of `settings`, after validating them.
     pub fn new(settings: &SensorErrorSettings) -> Result<Self, ConfigError> {
         settings.validate()?;
-        let (sr, cr) = settings.imu_roll_offset_rad.sin_cos();
-        let (sp, cp) = settings.imu_pitch_offset_rad.sin_cos();
-        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cr, -sr, 0.0, sr, cr);
-        let ry = Matrix3::new(cp, 0.0, sp, 0.0, 1.0, 0.0, -sp, 0.0, cp);
         let e = settings.gyro_scale_error;
         Ok(Self {
             enabled: settings.enabled,
-            board_from_body: (ry * rx).transpose(),
+            board_from_body: body_from_board(
+                settings.imu_roll_offset_rad,
+                settings.imu_pitch_offset_rad,
+            )
+            .transpose(),
             scale: Vector3::new(1.0 + e[0], 1.0 + e[1], 1.0 + e[2]),
             counts_per_rev: settings.encoder_counts_per_rev,
         })
