@@ -202,6 +202,7 @@ fn each_crate_touches_only_what_its_place_allows() {
         ("log", &["core", "plant", "robot", "foxglove"][..]),
         ("sim", &["core", "plant", "robot", "io"][..]),
         ("tools", &["core", "plant", "robot", "sim", "foxglove"][..]),
+        ("identify", &["core", "plant", "robot", "log"][..]),
     ]
     .into_iter()
     .collect();

@@ -51,6 +51,7 @@ const TEXT_FLAGS: &[&str] = &[
     "motor-wiring",
     "plant-effects",
     "plant-config",
+    "params",
 ];
 
 fn walk(cmd: &clap::Command, path: &mut Vec<String>, found: &mut Vec<(Vec<String>, String)>) {

@@ -9,6 +9,7 @@ pub mod design;
 pub mod doctor;
 pub mod foxglove;
 pub mod gains;
+pub mod identify;
 pub mod model;
 pub mod model_planar;
 pub mod number;
@@ -44,6 +45,8 @@ pub enum Command {
     Model(model::ModelCommand),
     /// Designs the LQR (continuous, and discrete at the loop rate) and writes the gains file.
     Gains(gains::GainsArgs),
+    /// The robot's physical parameters from its own logs of excited balancing (`--excite`), with intervals, and a config with them.
+    Identify(identify::IdentifyArgs),
     /// Runs the control loop against the simulated robot (the main job).
     Sim(Box<sim::SimArgs>),
     /// Controller design checks and plots.
@@ -81,6 +84,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Design(cmd) => design::run(&cmd),
         Command::Analyze(cmd) => analyze::run(&cmd),
         Command::Sim(args) => sim::run(&args),
+        Command::Identify(args) => identify::run(&args),
         Command::Run(args) => run::run(&args),
         Command::VirtualRobot(args) => virtual_robot::run(&args),
         Command::Config(cmd) => config_check::run(&cmd),
