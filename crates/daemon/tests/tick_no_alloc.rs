@@ -60,12 +60,21 @@ impl RobotLink for Glitchy {
     }
 }
 
-fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filter: bool) {
+/// The whole tick of `estimator` and `controller`; with `identifying`, the
+/// `--excite` test signal running and a calibration undone (a torque scale
+/// per wheel, the IMU's level offset), as after `bbr identify --out`.
+fn whole_tick(
+    estimator: EstimatorKind,
+    controller: ControllerKind,
+    torque_filter: bool,
+    identifying: bool,
+) {
     let instance = format!(
-        "alloc{}-{}-{}",
+        "alloc{}-{}-{}{}",
         std::process::id(),
         estimator.name(),
-        controller.name()
+        controller.name(),
+        if identifying { "-id" } else { "" }
     );
     let config = Config::from_toml(EMBEDDED_CONFIG, EMBEDDED_NAME).unwrap();
     let params = config.robot_params().unwrap();
@@ -76,13 +85,30 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
         model,
     };
     let profile = SensorProfile::thesis();
+    let calibration = if identifying {
+        bbr_robot::calibration::Calibration {
+            torque_scale: [1.0, 0.9, 1.1],
+            imu_level_offset_rad: [0.01, -0.015],
+        }
+    } else {
+        bbr_robot::calibration::Calibration::default()
+    };
     let choices = LoopChoices {
         estimator,
         controller,
         torque_filter,
+        calibration,
         ..LoopChoices::default()
     };
     let mut sup = build_supervisor(&loaded, &choices, &profile, None).unwrap();
+    if identifying {
+        // The signal from the first tick over the whole run.
+        let mut settings = loaded.config.excite;
+        settings.start_s = 0.0;
+        sup.set_excitation(Some(
+            bbr_core::excitation::Excitation::new(&settings, 60.0, 3.75, 200.0).unwrap(),
+        ));
+    }
     let robot = SimRobot::new(
         loaded.params.model,
         loaded.model.kinematics(),
@@ -216,13 +242,30 @@ fn whole_tick(estimator: EstimatorKind, controller: ControllerKind, torque_filte
 
 #[test]
 fn the_whole_tick_allocates_nothing() {
-    whole_tick(EstimatorKind::Complementary, ControllerKind::Lqr, false);
+    whole_tick(
+        EstimatorKind::Complementary,
+        ControllerKind::Lqr,
+        false,
+        false,
+    );
+    // The test signal of `--excite` and the calibration of `bbr identify`.
+    whole_tick(
+        EstimatorKind::Complementary,
+        ControllerKind::Lqr,
+        false,
+        true,
+    );
     // The FIR with the LQR: the daemon refuses the SISO cascade with it
     // (its loop is unstable so, `unstable_loop_refused.rs`).
-    whole_tick(EstimatorKind::Kalman, ControllerKind::Lqr, true);
-    whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, false);
+    whole_tick(EstimatorKind::Kalman, ControllerKind::Lqr, true, false);
+    whole_tick(EstimatorKind::Kalman, ControllerKind::Siso, false, false);
     // The MPC with its plans made in the ticks (`[mpc] planner = "tick"`,
     // the default): a plan begun every fourth tick, 13 solver iterations a
     // tick.
-    whole_tick(EstimatorKind::Complementary, ControllerKind::Mpc, false);
+    whole_tick(
+        EstimatorKind::Complementary,
+        ControllerKind::Mpc,
+        false,
+        false,
+    );
 }

@@ -6,7 +6,6 @@ use crate::error::IdentifyError;
 use bbr_robot::loop_record::LoopRecord;
 use bbr_robot::safety::Mode;
 use nalgebra::Vector3;
-use std::path::Path;
 
 /// One tick's readings and commands.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -156,9 +155,4 @@ pub fn read_log(log: &bbr_log::LogFile) -> Result<LogData, IdentifyError> {
             message: e.to_string(),
         })?;
     Ok(b.finish())
-}
-
-/// The log's name for messages.
-pub fn name_of(path: &Path) -> String {
-    path.display().to_string()
 }

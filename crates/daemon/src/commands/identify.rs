@@ -136,7 +136,7 @@ fn print_table(o: &Outcome) {
         if e.free {
             let (lo, hi) = e.interval();
             let change = if e.param.is_angle() {
-                format!("{:+.3}°", (e.value - e.nominal).to_degrees())
+                format!("{:+.3}", (e.value - e.nominal).to_degrees())
             } else if e.param.is_loss() {
                 String::new()
             } else {
