@@ -88,9 +88,9 @@ fn effective_offsets(pitch_mount_rad: f64) -> (f64, f64) {
     (roll, pitch)
 }
 
-/// A 62 s station run with 60 s of the default excitation, under the
-/// thesis's noise, of the robot `plant` (default: the config's).
-fn excited_log(dir: &Path, name: &str, config: Option<&Path>, plant: Option<&Path>) -> PathBuf {
+/// A station run of `seconds` under the thesis's noise with `extra` flags:
+/// its exit status and its log (written even when the run falls).
+fn station_log(dir: &Path, name: &str, seconds: &str, extra: &[&str]) -> (i32, PathBuf) {
     let log = dir.join(name);
     let mut args = vec![
         "sim",
@@ -99,19 +99,27 @@ fn excited_log(dir: &Path, name: &str, config: Option<&Path>, plant: Option<&Pat
         "--noise",
         "thesis",
         "--duration",
-        "62",
-        "--excite",
-        "60",
-        "--log",
-        path(&log),
+        seconds,
     ];
+    args.extend(extra);
+    args.extend(["--log", path(&log)]);
+    let (code, out, err) = bbr(&args);
+    assert!(log.exists(), "bbr {args:?} wrote no log: {err}\n{out}");
+    (code, log)
+}
+
+/// A 62 s station run with 60 s of the default excitation, under the
+/// thesis's noise, of the robot `plant` (default: the config's).
+fn excited_log(dir: &Path, name: &str, config: Option<&Path>, plant: Option<&Path>) -> PathBuf {
+    let mut extra = vec!["--excite", "60"];
     if let Some(c) = config {
-        args.extend(["--config", path(c)]);
+        extra.extend(["--config", path(c)]);
     }
     if let Some(p) = plant {
-        args.extend(["--plant-config", path(p)]);
+        extra.extend(["--plant-config", path(p)]);
     }
-    ok(&args);
+    let (code, log) = station_log(dir, name, "62", &extra);
+    assert_eq!(code, 0, "the excited run {name}");
     log
 }
 
@@ -346,23 +354,10 @@ fn a_log_that_cannot_identify_gets_a_reason_not_a_number() {
             assert!(err.contains(s), "bbr {args:?}: {err} lacks {s:?}");
         }
     };
-    // A station run under the thesis's noise of `seconds`, with `extra`
-    // flags; the log's path (the run may fall: the log is written anyway).
-    let station = |name: &str, seconds: &str, extra: &[&str]| -> PathBuf {
-        let log = d.join(name);
-        let mut args = vec![
-            "sim",
-            "--scenario",
-            "station",
-            "--noise",
-            "thesis",
-            "--duration",
-            seconds,
-        ];
-        args.extend(extra);
-        args.extend(["--log", path(&log)]);
-        let _ = bbr(&args);
-        assert!(log.exists(), "{name} written");
+    // A station run that must end well, and its log.
+    let station = |name: &str, seconds: &str, extra: &[&str]| {
+        let (code, log) = station_log(d, name, seconds, extra);
+        assert_eq!(code, 0, "{name}");
         log
     };
     // Without excitation.
@@ -378,7 +373,7 @@ fn a_log_that_cannot_identify_gets_a_reason_not_a_number() {
         &["12.0 s of balancing", "at least 20 s"],
     );
     // A fault: the broken controller falls at once.
-    let log = station("fault.mcap", "30", &["--excite", "28", "--flip-sign"]);
+    let (_, log) = station_log(d, "fault.mcap", "30", &["--excite", "28", "--flip-sign"]);
     refused(
         &["identify", path(&log)],
         &["faulted at", "tilt", "not identifiable"],

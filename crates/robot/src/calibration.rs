@@ -103,17 +103,21 @@ impl AppliedCalibration {
         }
     }
 
-    /// The frame with its IMU readings in the body's axes.
-    pub fn frame(&self, frame: &SensorFrame) -> SensorFrame {
+    /// The frame with its IMU readings in the body's axes; `None` when
+    /// there is nothing to undo (the frame is used as it is, not copied).
+    pub fn frame(&self, frame: &SensorFrame) -> Option<SensorFrame> {
         if self.identity {
-            return *frame;
+            return None;
         }
         let mut f = *frame;
-        for g in f.gyro_rad_s.iter_mut() {
+        // The tick's samples (slot 0 holds the last one again when none
+        // came).
+        let n = f.gyro_count.clamp(1, f.gyro_rad_s.len());
+        for g in &mut f.gyro_rad_s[..n] {
             *g = self.body_from_board * *g;
         }
         f.accel_m_s2 = self.body_from_board * f.accel_m_s2;
-        f
+        Some(f)
     }
 
     /// The command that gives the wheel torques `wheel_nm`, within the
@@ -159,7 +163,13 @@ mod tests {
         frame.gyro_rad_s[0] = board.gyro_rad_s;
         frame.gyro_count = 1;
         frame.accel_m_s2 = board.specific_force_m_s2;
-        let back = AppliedCalibration::new(&c, 3.75).frame(&frame);
+        let back = AppliedCalibration::new(&c, 3.75).frame(&frame).unwrap();
+        assert!(
+            AppliedCalibration::new(&Calibration::default(), 3.75)
+                .frame(&frame)
+                .is_none(),
+            "nothing to undo: the frame is used as it is"
+        );
         assert!((back.gyro_rad_s[0] - truth.gyro_rad_s).norm() < 1e-12);
         assert!((back.accel_m_s2 - truth.specific_force_m_s2).norm() < 1e-12);
     }

@@ -319,7 +319,8 @@ impl ControlLoop {
         measurement_offset: &StateVector,
     ) -> TickOutput {
         self.ticks += 1;
-        let frame = &self.calibration.frame(frame);
+        let calibrated = self.calibration.frame(frame);
+        let frame = calibrated.as_ref().unwrap_or(frame);
         let estimate = self.estimator.update_with_wheel_torques(
             frame,
             &self.last_tau_virtual_nm,
