@@ -64,6 +64,22 @@ fn each_value_that_switched_a_check_off_is_refused_with_its_bound() {
             "safety.max_commands_per_s = 0: must be 1 to 100",
         ),
         (
+            "slip_accel_limit_rad_s2",
+            "1e9",
+            "safety.slip_accel_limit_rad_s2 = 1000000000: must be in (0, 1000] rad/s^2",
+        ),
+        (
+            "slip_spin_limit_rad_s",
+            "inf",
+            "safety.slip_spin_limit_rad_s = inf: must be in (0, 5] rad/s",
+        ),
+        (
+            "slip_hold_s",
+            "10",
+            "safety.slip_hold_s = 10: must be in (0, 0.1] s",
+        ),
+        ("slip_hold_s", "nan", "safety.slip_hold_s = NaN"),
+        (
             "loop_rate_hz",
             "1e6",
             "lqr.loop_rate_hz = 1000000: must be in [50, 1000] Hz",

@@ -62,6 +62,34 @@ fn records() -> (SimLoop, Vec<LoopRecord>) {
     recs[23].fault = Some(FaultReason::OverrunStreak { ticks: 6 });
     recs[24].fault = Some(FaultReason::MotorFault { bits: 0x81 });
     recs[25].fault = Some(FaultReason::NonFinite);
+    // The slip detector's findings and fault, and a simulated wheel slipping.
+    let spin_up = bbr_core::estimate::WheelSlip {
+        wheel: Some(2),
+        cause: bbr_core::estimate::SlipCause::SpinUp,
+        accel_rad_s2: -1234.5678,
+        spin_rad_s: 0.1 + 0.2,
+    };
+    recs[29].slip = Some(spin_up);
+    recs[29].fault = Some(FaultReason::WheelSlip {
+        wheel: Some(2),
+        cause: "spin_up",
+        accel_rad_s2: -1234.5678,
+        spin_rad_s: 0.1 + 0.2,
+    });
+    recs[30].slip = Some(bbr_core::estimate::WheelSlip {
+        wheel: None,
+        cause: bbr_core::estimate::SlipCause::Slide,
+        ..spin_up
+    });
+    recs[30].fault = Some(FaultReason::WheelSlip {
+        wheel: None,
+        cause: "slide",
+        accel_rad_s2: 3.0,
+        spin_rad_s: -2.5,
+    });
+    if let Some(t) = &mut recs[31].frame.truth {
+        t.wheel_slipping = [true, false, true];
+    }
     recs[26].link.silent_sensor = Some("imu");
     recs[26].link.motor_fault_bits = 0xdead;
     recs[27].frame.truth = None;

@@ -9,16 +9,17 @@
 //! | topic | schema | fields |
 //! | --- | --- | --- |
 //! | `/sensors` | `bbr.Sensors` | `t_ns`, `gyro_count` (new samples; 0: none), `gyro` (the tick's samples, `{x, y, z}` \[rad/s\]; with `gyro_count` 0 the last one again), `accel_x..z` \[m/s²\], `wheel_angle_1..3` \[rad\], `encoder_1..3` \[counts\] |
-//! | `/truth` | `bbr.Truth` | the true state `x_s .. dpsi_z`, `tilt_rad`, and `applied_1..3` (the simulated motors' torques) \[N m\] |
+//! | `/truth` | `bbr.Truth` | the true state `x_s .. dpsi_z`, `tilt_rad`, `applied_1..3` (the simulated motors' torques) \[N m\] and `slipping_1..3` (whether the simulated wheel slips on the ball) |
 //! | `/reference` | `bbr.Reference` | the reference state and `ddx_s`, `ddy_s` \[m/s²\] |
 //! | `/estimate` | `bbr.State` | the estimate (measurement offsets included) and `tilt_rad` |
 //! | `/torques` | `bbr.Torques` | `tau_virtual_x..z`, `excitation_x..z` (the test signal added to them; absent in logs from before it, read as zero), `wheel_1..3` (allocated), `command_1..3` (after safety) \[N m\], `ramp`, `saturated`, `non_finite` |
-//! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null), `command`, `command_accepted` (the last command taken since the tick before, or null) |
+//! | `/mode` | `bbr.Mode` | `mode`, `controller`, `fault_kind`, `fault_text`, `fault` (the reason's fields, or null), `command`, `command_accepted` (the last command taken since the tick before, or null), `slip` (the slip detector's finding this tick: `wheel` 1-3 or null, `cause` `spin_up` or `slide`, `accel_rad_s2`, `spin_rad_s`; or null) |
 //! | `/loop_timing` | `bbr.LoopTiming` | `deadline_ns`, `wake_latency_ns`, `compute_ns`, `overran`, `missed_ticks`, `overruns`, `log_dropped` |
 //! | `/link` | `bbr.Link` | `silent_sensor`, `stale_sensor`, `motor_fault_bits`, `currents_commanded_a`, `currents_measured_a` |
 
 use crate::json_schema::{STATE_FIELDS, Timestamp, number, state_properties, tilt_rad};
 use bbr_core::control::{Reference, StateVector};
+use bbr_core::estimate::{SlipCause, WheelSlip};
 use bbr_robot::control_loop::{ControllerKind, TickOutput};
 use bbr_robot::frame::{MAX_GYRO_SAMPLES, SensorFrame, SimTruth};
 use bbr_robot::loop_record::{CommandKind, CommandNote, LinkStatus, LoopRecord, TickTiming};
@@ -112,6 +113,12 @@ struct StateMsg {
     applied_2: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     applied_3: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    slipping_1: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    slipping_2: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    slipping_3: Option<bool>,
 }
 
 impl StateMsg {
@@ -136,6 +143,9 @@ impl StateMsg {
             applied_1: None,
             applied_2: None,
             applied_3: None,
+            slipping_1: None,
+            slipping_2: None,
+            slipping_3: None,
         }
     }
 
@@ -196,6 +206,28 @@ struct ModeMsg {
     fault: Option<FaultReason>,
     command: Option<&'static str>,
     command_accepted: Option<bool>,
+    slip: Option<SlipMsg>,
+}
+
+/// The slip detector's finding (`/mode`'s `slip`).
+#[derive(Serialize)]
+struct SlipMsg {
+    /// 1-3, or none (a slide names no wheel).
+    wheel: Option<usize>,
+    cause: &'static str,
+    accel_rad_s2: f64,
+    spin_rad_s: f64,
+}
+
+impl SlipMsg {
+    fn of(s: &WheelSlip) -> Self {
+        Self {
+            wheel: s.wheel.map(|w| w + 1),
+            cause: s.cause.name(),
+            accel_rad_s2: s.accel_rad_s2,
+            spin_rad_s: s.spin_rad_s,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -234,6 +266,7 @@ fn fault_kind(f: Option<&FaultReason>) -> &'static str {
         Some(FaultReason::NonFinite) => "non_finite",
         Some(FaultReason::NonFiniteCurrent { .. }) => "non_finite_current",
         Some(FaultReason::OverrunStreak { .. }) => "overrun_streak",
+        Some(FaultReason::WheelSlip { .. }) => "wheel_slip",
     }
 }
 
@@ -285,6 +318,9 @@ pub(crate) fn encode(
         m.applied_1 = Some(truth.applied_torque_nm[0]);
         m.applied_2 = Some(truth.applied_torque_nm[1]);
         m.applied_3 = Some(truth.applied_torque_nm[2]);
+        m.slipping_1 = Some(truth.wheel_slipping[0]);
+        m.slipping_2 = Some(truth.wheel_slipping[1]);
+        m.slipping_3 = Some(truth.wheel_slipping[2]);
         put(1, &m)?;
     }
     let r = &rec.reference;
@@ -336,6 +372,7 @@ pub(crate) fn encode(
             fault: rec.fault,
             command: rec.command.map(|c| c.kind.name()),
             command_accepted: rec.command.map(|c| c.accepted),
+            slip: rec.slip.as_ref().map(SlipMsg::of),
         },
     )?;
     let t = &rec.timing;
@@ -470,6 +507,14 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
             )),
         ));
     }
+    for w in 1..=3 {
+        truth.push((
+            ["slipping_1", "slipping_2", "slipping_3"][w - 1],
+            boolean(&format!(
+                "Whether simulated wheel {w} slips on the ball ([plant.contact])"
+            )),
+        ));
+    }
     let mut reference = state_properties();
     reference.push((
         "ddx_s",
@@ -554,7 +599,7 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
         (
             "fault_kind",
             string(
-                "The fault's kind (none, tilt_limit, sensor_silent, stale_data, motor_fault, current_mismatch, non_finite, overrun_streak, non_finite_current)",
+                "The fault's kind (none, tilt_limit, sensor_silent, stale_data, motor_fault, current_mismatch, non_finite, overrun_streak, non_finite_current, wheel_slip)",
             ),
         ),
         (
@@ -580,6 +625,13 @@ pub(crate) fn schemas() -> [(&'static str, Value); 8] {
             json!({
                 "type": ["boolean", "null"],
                 "description": "Whether that command was accepted (null without one)"
+            }),
+        ),
+        (
+            "slip",
+            json!({
+                "type": ["object", "null"],
+                "description": "The slip detector's finding this tick: wheel (1-3, or null for a slide, which names none), cause (spin_up, slide), accel_rad_s2 [rad/s^2], spin_rad_s (the ball's spin about the vertical the wheels imply) [rad/s]; null without one"
             }),
         ),
     ];
@@ -792,6 +844,14 @@ impl<'a> Fields<'a> {
             .ok_or_else(|| self.err(format!("`{name}` is not a boolean")))
     }
 
+    /// A boolean that may be absent (false then).
+    fn bool_or_false(&self, name: &str) -> Result<bool, DecodeError> {
+        match self.obj.get(name) {
+            None => Ok(false),
+            Some(_) => self.bool(name),
+        }
+    }
+
     fn str(&self, name: &str) -> Result<&'a str, DecodeError> {
         self.get(name)?
             .as_str()
@@ -864,6 +924,7 @@ struct Torques {
 pub(crate) struct TickParts {
     frame: Option<SensorFrame>,
     truth: Option<SimTruth>,
+    slip: Option<WheelSlip>,
     reference: Option<Reference>,
     measurement_offset: StateVector,
     estimate: Option<StateVector>,
@@ -941,6 +1002,12 @@ impl TickParts {
                 self.truth = Some(SimTruth {
                     state: f.state()?,
                     applied_torque_nm: f.vec3(["applied_1", "applied_2", "applied_3"])?,
+                    // Logs from before the slip model have none.
+                    wheel_slipping: [
+                        f.bool_or_false("slipping_1")?,
+                        f.bool_or_false("slipping_2")?,
+                        f.bool_or_false("slipping_3")?,
+                    ],
                 })
             }
             2 => {
@@ -995,6 +1062,11 @@ impl TickParts {
                         accepted: f.bool("command_accepted")?,
                     }),
                     Some(v) => return Err(f.err(format!("`command` is {v}, not a name"))),
+                };
+                // A log from before the slip detector has none.
+                self.slip = match f.obj.get("slip") {
+                    None | Some(Value::Null) => None,
+                    Some(v) => Some(slip_of(f, v)?),
                 };
                 self.mode = Some((mode, c, fault));
             }
@@ -1074,6 +1146,7 @@ impl TickParts {
             ramp,
             mode,
             fault,
+            slip: self.slip,
             link: self.link.ok_or(TOPIC_LINK)?,
             timing,
             log_dropped,
@@ -1125,7 +1198,56 @@ fn fault_of(f: &Fields<'_>, v: &Value) -> Result<FaultReason, DecodeError> {
         "overrun_streak" => FaultReason::OverrunStreak {
             ticks: u32::try_from(g.u64("ticks")?).map_err(|e| g.err(format!("`ticks`: {e}")))?,
         },
+        "wheel_slip" => {
+            let slip = slip_fields(&g, "wheel")?;
+            FaultReason::WheelSlip {
+                wheel: slip.wheel,
+                cause: slip.cause.name(),
+                accel_rad_s2: slip.accel_rad_s2,
+                spin_rad_s: slip.spin_rad_s,
+            }
+        }
         other => return Err(g.err(format!("unknown fault kind {other:?}"))),
+    })
+}
+
+/// `/mode`'s `slip` from its JSON.
+fn slip_of(f: &Fields<'_>, v: &Value) -> Result<WheelSlip, DecodeError> {
+    let obj = v
+        .as_object()
+        .ok_or_else(|| f.err("`slip` is not an object or null".into()))?;
+    let g = Fields {
+        topic: f.topic,
+        tick: f.tick,
+        obj,
+    };
+    let mut slip = slip_fields(&g, "wheel")?;
+    // The log counts wheels from 1.
+    slip.wheel = match slip.wheel {
+        None => None,
+        Some(w @ 1..=3) => Some(w - 1),
+        Some(w) => return Err(g.err(format!("`slip.wheel` {w} is not 1-3"))),
+    };
+    Ok(slip)
+}
+
+/// A slip's fields (`wheel` as written, `cause`, `accel_rad_s2`,
+/// `spin_rad_s`).
+fn slip_fields(g: &Fields<'_>, wheel: &str) -> Result<WheelSlip, DecodeError> {
+    let wheel = match g.get(wheel)? {
+        Value::Null => None,
+        _ => Some(usize::try_from(g.u64(wheel)?).map_err(|e| g.err(format!("`{wheel}`: {e}")))?),
+    };
+    let cause = match g.str("cause")? {
+        "spin_up" => SlipCause::SpinUp,
+        "slide" => SlipCause::Slide,
+        other => return Err(g.err(format!("unknown slip cause {other:?}"))),
+    };
+    Ok(WheelSlip {
+        wheel,
+        cause,
+        accel_rad_s2: g.f64("accel_rad_s2")?,
+        spin_rad_s: g.f64("spin_rad_s")?,
     })
 }
 

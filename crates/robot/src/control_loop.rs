@@ -224,6 +224,12 @@ impl ControlLoop {
         }
     }
 
+    /// The ball's spin about the vertical the wheels imply, integrated by
+    /// the estimator's odometry \[rad\] (for the slip detector).
+    pub fn ball_spin_rad(&self) -> f64 {
+        self.estimator.ball_spin_rad()
+    }
+
     /// Ticks run so far.
     pub fn ticks(&self) -> u64 {
         self.ticks

@@ -211,6 +211,8 @@ pub struct Estimator {
     last_attitude: Option<(Vector3<f64>, Vector3<f64>)>,
     /// The torques allocated, for the one acting now.
     torques: TorqueHistory,
+    /// The odometry's integrated ball spin about the vertical \[rad\].
+    ball_spin_rad: f64,
 }
 
 /// The longest gap without IMU samples \[ticks\] that the next fresh sample
@@ -407,7 +409,14 @@ impl Estimator {
             imu_gap_ticks: 0,
             last_attitude: None,
             torques: TorqueHistory::new(s.torque_delay_ticks),
+            ball_spin_rad: 0.0,
         })
+    }
+
+    /// The ball's spin about the vertical that the wheels imply, integrated
+    /// \[rad\]: zero while every wheel rolls (the slip detector's witness).
+    pub fn ball_spin_rad(&self) -> f64 {
+        self.ball_spin_rad
     }
 
     /// The kind.
@@ -500,6 +509,7 @@ impl Estimator {
             self.last_attitude = Some((psi, psi_dot));
         }
         let odo = self.odometry.step(&frame.wheel_angle_rad, &psi);
+        self.ball_spin_rad = odo.ball_spin_rad;
         let mut psi = psi;
         let (pos, vel): (Vector2<f64>, Vector2<f64>) =
             match (&self.attitude, &mut self.ball, frame.truth.map(|t| t.state)) {

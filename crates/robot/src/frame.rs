@@ -37,6 +37,9 @@ pub struct SimTruth {
     /// The wheel torques the motors applied over the last tick (after the
     /// drivers' delay, lag and current limit) \[N m\].
     pub applied_torque_nm: Vector3<f64>,
+    /// Which wheels slip on the ball now (`[plant.contact]`; never with the
+    /// ideal contact): what the slip detector is judged against.
+    pub wheel_slipping: [bool; 3],
 }
 
 impl SensorFrame {

@@ -78,6 +78,9 @@ pub struct LoopRecord {
     pub mode: Mode,
     /// The fault's reason, in fault.
     pub fault: Option<FaultReason>,
+    /// The slip the detector found this tick (a fault with `[safety] slip =
+    /// "fault"` while balancing; a warning otherwise).
+    pub slip: Option<bbr_core::estimate::WheelSlip>,
     /// The link's health.
     pub link: LinkStatus,
     /// The tick's timing.

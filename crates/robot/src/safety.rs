@@ -6,6 +6,7 @@
 //! Pure logic on plain inputs (no clock, no I/O, no allocation): the loop
 //! feeds it each tick's findings and passes its torques through it.
 
+use bbr_core::estimate::{SlipDetector, SlipSettings, WheelSlip};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -90,6 +91,30 @@ pub enum FaultReason {
         /// How many.
         ticks: u32,
     },
+    /// A wheel slips on the ball (`[safety] slip = "fault"`; see
+    /// [`bbr_core::estimate::slip`]).
+    WheelSlip {
+        /// The wheel (0-2), when the cause tells it (a spin-up does, a
+        /// slide does not).
+        wheel: Option<usize>,
+        /// `spin_up` or `slide`.
+        cause: &'static str,
+        /// The wheel's acceleration at the fault \[rad/s²\].
+        accel_rad_s2: f64,
+        /// The ball's spin about the vertical the wheels imply \[rad/s\].
+        spin_rad_s: f64,
+    },
+}
+
+impl FaultReason {
+    fn wheel_slip(s: &WheelSlip) -> Self {
+        FaultReason::WheelSlip {
+            wheel: s.wheel,
+            cause: s.cause.name(),
+            accel_rad_s2: s.accel_rad_s2,
+            spin_rad_s: s.spin_rad_s,
+        }
+    }
 }
 
 impl std::fmt::Display for FaultReason {
@@ -126,6 +151,23 @@ impl std::fmt::Display for FaultReason {
                 wheel + 1
             ),
             FaultReason::OverrunStreak { ticks } => write!(f, "{ticks} overruns in a row"),
+            FaultReason::WheelSlip {
+                wheel: Some(w),
+                accel_rad_s2,
+                ..
+            } => write!(
+                f,
+                "wheel {} slips on the ball: it spun up at {accel_rad_s2:.0} rad/s^2",
+                w + 1
+            ),
+            FaultReason::WheelSlip {
+                wheel: None,
+                spin_rad_s,
+                ..
+            } => write!(
+                f,
+                "a wheel slides on the ball: the wheels imply a ball spin of {spin_rad_s:.2} rad/s about the vertical"
+            ),
         }
     }
 }
@@ -158,6 +200,28 @@ pub enum Refusal {
 /// The time constant of the low-pass on the commanded and measured
 /// currents before they are compared \[s\].
 pub const CURRENT_FILTER_S: f64 = 0.05;
+
+/// What a slip found while balancing does (`[safety] slip`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlipAction {
+    /// A fault: zero torque from that tick (as Kugle stops).
+    #[default]
+    Fault,
+    /// A warning: the slip is in the tick's record (the log's `/mode`, the
+    /// telemetry's `slip`), and balancing goes on.
+    Warn,
+}
+
+impl SlipAction {
+    /// Its name in the config.
+    pub fn name(self) -> &'static str {
+        match self {
+            SlipAction::Fault => "fault",
+            SlipAction::Warn => "warn",
+        }
+    }
+}
 
 /// The limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -192,6 +256,13 @@ pub struct SafetyLimits {
     /// At most this many commands are taken in any second (default 10);
     /// disarm is never refused for it.
     pub max_commands_per_s: u32,
+    /// The slip detector's thresholds (default Kugle's: 500 rad/s² for
+    /// 15 ms; and a ball spin of 1 rad/s). Settings it refuses are
+    /// replaced by the defaults (the config refuses them first, naming the
+    /// field).
+    pub slip: SlipSettings,
+    /// What a slip while balancing does (default: a fault).
+    pub slip_action: SlipAction,
 }
 
 impl Default for SafetyLimits {
@@ -208,6 +279,8 @@ impl Default for SafetyLimits {
             workspace_radius_m: 10.0,
             max_trajectory_m: 50.0,
             max_commands_per_s: 10,
+            slip: SlipSettings::default(),
+            slip_action: SlipAction::Fault,
         }
     }
 }
@@ -229,6 +302,10 @@ pub struct TickFindings {
     pub currents_a: Option<(Vector3<f64>, Vector3<f64>)>,
     /// Whether this tick overran its deadline.
     pub overran: bool,
+    /// The encoders' wheel angles \[rad\] (for the slip detector).
+    pub wheel_angle_rad: Vector3<f64>,
+    /// The odometry's integrated ball spin about the vertical \[rad\].
+    pub ball_spin_rad: f64,
 }
 
 /// The state machine.
@@ -244,11 +321,15 @@ pub struct Safety {
     currents_filtered_a: Option<(Vector3<f64>, Vector3<f64>)>,
     /// Ticks in a row the estimate has been settled upright (any mode).
     settled_ticks: u32,
+    slip: SlipDetector,
+    /// The slip found this tick, if any.
+    last_slip: Option<WheelSlip>,
 }
 
 impl Safety {
     /// A state machine in `Idle`, for a loop with sample time `dt_s` \[s\].
     pub fn new(limits: SafetyLimits, dt_s: f64) -> Self {
+        let slip = SlipDetector::new_or_default(limits.slip, dt_s);
         Self {
             limits,
             dt_s,
@@ -259,7 +340,15 @@ impl Safety {
             mismatches_in_a_row: 0,
             currents_filtered_a: None,
             settled_ticks: 0,
+            slip,
+            last_slip: None,
         }
+    }
+
+    /// The slip the detector found this tick (while balancing or not; only
+    /// while balancing does it act).
+    pub fn slip(&self) -> Option<WheelSlip> {
+        self.last_slip
     }
 
     /// Whether the estimate has been settled upright long enough to start
@@ -298,6 +387,7 @@ impl Safety {
                 self.overruns_in_a_row = 0;
                 self.mismatches_in_a_row = 0;
                 self.currents_filtered_a = None;
+                self.slip.reset();
                 Mode::Idle
             }
             (_, m) => return Err(Refusal::WrongMode(m)),
@@ -319,6 +409,11 @@ impl Safety {
         } else {
             0
         };
+        self.last_slip = self.slip.step(
+            &f.wheel_angle_rad,
+            f.ball_spin_rad,
+            bbr_core::estimate::slip::attitude_trusted(f.tilt_rad, f.tilt_rate_rad_s),
+        );
         let (mismatch, non_finite_wheel) = match f.currents_a {
             Some((commanded, measured)) => self.filter_currents(&commanded, &measured),
             None => (None, None),
@@ -354,6 +449,11 @@ impl Safety {
                 self.trip(FaultReason::OverrunStreak {
                     ticks: self.overruns_in_a_row,
                 });
+            } else if let Some(slip) = self.last_slip
+                && self.mode == Mode::Balancing
+                && self.limits.slip_action == SlipAction::Fault
+            {
+                self.trip(FaultReason::wheel_slip(&slip));
             } else if self.mode == Mode::Balancing && f.tilt_rad.abs() > self.limits.tilt_limit_rad
             {
                 self.trip(FaultReason::TiltLimit {

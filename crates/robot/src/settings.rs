@@ -5,7 +5,7 @@
 
 use crate::control_loop::ControllerKind;
 use crate::estimator::EstimatorKind;
-use crate::safety::SafetyLimits;
+use crate::safety::{SafetyLimits, SlipAction};
 use bbr_core::control::AllocationMethod;
 use bbr_plant::ConfigError;
 use serde::{Deserialize, Serialize};
@@ -200,6 +200,14 @@ pub mod safety_ceiling {
     pub const MAX_TRAJECTORY_M: f64 = 1000.0;
     /// `max_commands_per_s`.
     pub const MAX_COMMANDS_PER_S: u32 = 100;
+    /// `slip_accel_limit_rad_s2` \[rad/s²\]: a wheel that slips under the
+    /// motor's limit spins up at about 1400 rad/s² (bbr's plant, the thesis's
+    /// robot); twice Kugle's 500 still catches it, a higher limit might not.
+    pub const SLIP_ACCEL_LIMIT_RAD_S2: f64 = 1000.0;
+    /// `slip_spin_limit_rad_s` \[rad/s\]: five times the default.
+    pub const SLIP_SPIN_LIMIT_RAD_S: f64 = 5.0;
+    /// `slip_hold_s` \[s\]: 100 ms of slip before a fault, 20 ticks at 200 Hz.
+    pub const SLIP_HOLD_S: f64 = 0.1;
 }
 
 /// A float in `[lo, hi]` (or `(lo, hi]` when `open_low`), named in the error.
@@ -257,6 +265,16 @@ pub struct SafetySection {
     pub max_trajectory_m: f64,
     /// Commands taken per second at most (disarm always is).
     pub max_commands_per_s: u32,
+    /// What a wheel slip while balancing does: `fault` (default) or `warn`.
+    pub slip: SlipAction,
+    /// A wheel accelerating faster than this slips \[rad/s²\] (Kugle's
+    /// 500; at most 1000) ...
+    pub slip_accel_limit_rad_s2: f64,
+    /// ... or the wheels imply a ball spin about the vertical faster than
+    /// this \[rad/s\] (at most 5) ...
+    pub slip_spin_limit_rad_s: f64,
+    /// ... for this long in a row \[s\] (Kugle's 15 ms; at most 0.1).
+    pub slip_hold_s: f64,
 }
 
 impl Default for SafetySection {
@@ -274,6 +292,10 @@ impl Default for SafetySection {
             workspace_radius_m: d.workspace_radius_m,
             max_trajectory_m: d.max_trajectory_m,
             max_commands_per_s: d.max_commands_per_s,
+            slip: d.slip_action,
+            slip_accel_limit_rad_s2: d.slip.accel_limit_rad_s2,
+            slip_spin_limit_rad_s: d.slip.spin_limit_rad_s,
+            slip_hold_s: d.slip.hold_s,
         }
     }
 }
@@ -364,6 +386,30 @@ impl SafetySection {
             1,
             c::MAX_COMMANDS_PER_S,
         )?;
+        float_in(
+            "safety.slip_accel_limit_rad_s2",
+            self.slip_accel_limit_rad_s2,
+            0.0,
+            c::SLIP_ACCEL_LIMIT_RAD_S2,
+            true,
+            " rad/s^2",
+        )?;
+        float_in(
+            "safety.slip_spin_limit_rad_s",
+            self.slip_spin_limit_rad_s,
+            0.0,
+            c::SLIP_SPIN_LIMIT_RAD_S,
+            true,
+            " rad/s",
+        )?;
+        float_in(
+            "safety.slip_hold_s",
+            self.slip_hold_s,
+            0.0,
+            c::SLIP_HOLD_S,
+            true,
+            " s",
+        )?;
         Ok(())
     }
 
@@ -381,6 +427,12 @@ impl SafetySection {
             workspace_radius_m: self.workspace_radius_m,
             max_trajectory_m: self.max_trajectory_m,
             max_commands_per_s: self.max_commands_per_s,
+            slip: bbr_core::estimate::SlipSettings {
+                accel_limit_rad_s2: self.slip_accel_limit_rad_s2,
+                spin_limit_rad_s: self.slip_spin_limit_rad_s,
+                hold_s: self.slip_hold_s,
+            },
+            slip_action: self.slip,
         }
     }
 }

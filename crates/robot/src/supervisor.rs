@@ -441,6 +441,8 @@ impl Supervisor {
             motor_fault_bits: link.motor_fault_bits,
             currents_a: link.currents_a,
             overran: timing.overran,
+            wheel_angle_rad: frame.wheel_angle_rad,
+            ball_spin_rad: self.control.ball_spin_rad(),
         };
         let was_balancing = self.safety.mode() == Mode::Balancing;
         let mut command_nm = self.safety.tick(&findings, &proposed);
@@ -474,6 +476,7 @@ impl Supervisor {
             ramp,
             mode: self.safety.mode(),
             fault: self.safety.fault(),
+            slip: self.safety.slip(),
             link: *link,
             timing: *timing,
             log_dropped: 0,

@@ -249,7 +249,17 @@ impl SimRobot {
             truth: Some(SimTruth {
                 state: self.euler,
                 applied_torque_nm: self.last_motor.torque_nm,
+                wheel_slipping: self.wheels_slipping(),
             }),
+        }
+    }
+
+    /// Which wheels slip on the ball now (always none with the ideal
+    /// contact).
+    pub fn wheels_slipping(&self) -> [bool; 3] {
+        match &self.body {
+            Body::Effects { plant, .. } => plant.slipping(),
+            _ => [false; 3],
         }
     }
 

@@ -117,7 +117,7 @@ code_enum! {
 code_enum! {
     /// Why the loop faulted (the kind of the daemon's `FaultReason`); `None`
     /// when it has not.
-    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak, stale_data, non_finite_current" {
+    FaultCode, "fault", choices = "none, tilt_limit, sensor_silent, motor_fault, current_mismatch, non_finite, overrun_streak, stale_data, non_finite_current, wheel_slip" {
         /// No fault.
         None = 0 => "none",
         /// The tilt passed its limit.
@@ -136,6 +136,25 @@ code_enum! {
         StaleData = 7 => "stale_data",
         /// A NaN or infinite wheel current.
         NonFiniteCurrent = 8 => "non_finite_current",
+        /// A wheel slips on the ball.
+        WheelSlip = 9 => "wheel_slip",
+    }
+}
+
+code_enum! {
+    /// The slip detector's finding this tick (the daemon's `WheelSlip`):
+    /// which wheel spun up, or a slide that names no wheel.
+    SlipCode, "slip", choices = "none, wheel_1, wheel_2, wheel_3, slide" {
+        /// Every wheel rolls.
+        None = 0 => "none",
+        /// Wheel 1 spun up beyond the limit.
+        Wheel1 = 1 => "wheel_1",
+        /// Wheel 2 spun up beyond the limit.
+        Wheel2 = 2 => "wheel_2",
+        /// Wheel 3 spun up beyond the limit.
+        Wheel3 = 3 => "wheel_3",
+        /// The wheels imply a ball spin about the vertical: one slides.
+        Slide = 4 => "slide",
     }
 }
 
@@ -176,6 +195,8 @@ mod tests {
         assert_eq!(Mode::Balancing.name(), "balancing");
         assert_eq!(FaultCode::OverrunStreak as u8, 6);
         assert_eq!(FaultCode::StaleData as u8, 7);
+        assert_eq!(FaultCode::WheelSlip as u8, 9);
+        assert_eq!(SlipCode::Wheel3.name(), "wheel_3");
     }
 
     #[test]
@@ -189,8 +210,11 @@ mod tests {
             }
         );
         assert_eq!(e.to_string(), "5 is not a valid mode code");
-        assert!(FaultCode::try_from(9).is_err());
+        assert!(FaultCode::try_from(10).is_err());
         assert!(ControllerCode::try_from(4).is_err());
+        assert_eq!(SlipCode::try_from(4), Ok(SlipCode::Slide));
+        let e = SlipCode::try_from(5).unwrap_err();
+        assert_eq!(e.to_string(), "5 is not a valid slip code");
         let e = "pid".parse::<ControllerCode>().unwrap_err();
         assert!(e.to_string().contains("lqr"), "{e}");
     }

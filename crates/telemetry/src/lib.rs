@@ -56,7 +56,7 @@ pub mod sample;
 pub mod stale;
 pub mod text;
 
-pub use codes::{ControllerCode, FaultCode, Mode, UnknownCode, UnknownName};
+pub use codes::{ControllerCode, FaultCode, Mode, SlipCode, UnknownCode, UnknownName};
 pub use command::{
     Command, CommandKind, CommandRequest, CommandResponse, InvalidCommand, MAX_TRAJECTORY_POINTS,
     REASON_LEN, Trajectory,

@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::codes::{ControllerCode, FaultCode, Mode, UnknownCode};
+use crate::codes::{ControllerCode, FaultCode, Mode, SlipCode, UnknownCode};
 use crate::text::{read_padded, write_padded};
 
 /// Length of [`TelemetrySample::fault_detail`] \[bytes\].
@@ -39,8 +39,12 @@ pub struct TelemetrySample {
     pub fault: u8,
     /// The controller in use, a [`ControllerCode`] code (0 = none).
     pub controller: u8,
+    /// The slip detector's finding this tick, a [`SlipCode`] code (0 =
+    /// none): a fault with `[safety] slip = "fault"` while balancing, a
+    /// warning otherwise.
+    pub slip: u8,
     /// Explicit padding (zero), so that the layout has no hidden bytes.
-    pub _pad: [u8; 5],
+    pub _pad: [u8; 4],
     /// The fault's reason, NUL-padded UTF-8 (empty without a fault).
     pub fault_detail: [u8; FAULT_DETAIL_LEN],
     /// The estimated state: x_s, y_s \[m\], psi_x, psi_y, psi_z \[rad\],
@@ -72,7 +76,8 @@ impl TelemetrySample {
         mode: 0,
         fault: 0,
         controller: 0,
-        _pad: [0; 5],
+        slip: 0,
+        _pad: [0; 4],
         fault_detail: [0; FAULT_DETAIL_LEN],
         estimate: [0.0; STATE_LEN],
         reference: [0.0; STATE_LEN],
@@ -109,6 +114,14 @@ impl TelemetrySample {
         ControllerCode::try_from(self.controller)
     }
 
+    /// The slip detector's finding.
+    ///
+    /// # Errors
+    /// The byte is not a [`SlipCode`] code.
+    pub fn slip(&self) -> Result<SlipCode, UnknownCode> {
+        SlipCode::try_from(self.slip)
+    }
+
     /// Sets the fault code and its reason (truncated on a character boundary
     /// to [`FAULT_DETAIL_LEN`] bytes). Allocation-free.
     pub fn set_fault(&mut self, fault: FaultCode, detail: &str) {
@@ -132,6 +145,7 @@ impl TelemetrySample {
             fault: CodeName(self.fault()),
             fault_detail: self.fault_detail_str(),
             controller: CodeName(self.controller()),
+            slip: CodeName(self.slip()),
             estimate: NamedState(&self.estimate),
             reference: NamedState(&self.reference),
             tau_virtual_nm: &self.tau_virtual_nm,
@@ -171,7 +185,7 @@ macro_rules! serialize_code_name {
 }
 
 #[cfg(feature = "serde")]
-serialize_code_name!(Mode, FaultCode, ControllerCode);
+serialize_code_name!(Mode, FaultCode, ControllerCode, SlipCode);
 
 /// A state serialized as an object keyed by [`STATE_NAMES`]
 /// (`{"x_s": .., "y_s": .., ..}`), in their order.
@@ -208,6 +222,8 @@ pub struct TelemetryJson<'a> {
     pub fault_detail: &'a str,
     /// Controller name.
     pub controller: CodeName<ControllerCode>,
+    /// The slip detector's finding (`none` without one).
+    pub slip: CodeName<SlipCode>,
     /// Estimated state (SI units, rad), an object keyed by [`STATE_NAMES`].
     pub estimate: NamedState<'a>,
     /// Reference state, keyed as `estimate`.

@@ -10,6 +10,8 @@
 //!   Eq. 4.37-4.42, corrected: see the module docs).
 //! - [`ball_kf`]: a Kalman filter per horizontal axis fusing the odometry
 //!   with the linear model ẍ = c·ψ + d·τ and the commanded torques.
+//! - [`slip`]: a wheel's slip on the ball, from its encoder and the
+//!   odometry's ball spin.
 //!
 //! # Conventions (those of the plant model)
 //!
@@ -35,11 +37,13 @@ pub mod attitude_ekf;
 pub mod ball_kf;
 pub mod complementary;
 pub mod odometry;
+pub mod slip;
 
 pub use attitude_ekf::{AttitudeEkf, AttitudeEkfSettings, AttitudeEkfSettingsBuilder};
 pub use ball_kf::{BallAxisModel, BallEstimate, BallKf, BallKfSettings, BallKfSettingsBuilder};
 pub use complementary::ComplementaryFilter;
 pub use odometry::{Odometry, OdometryEstimate, OdometryGeometry};
+pub use slip::{SlipCause, SlipDetector, SlipSettings, WheelSlip};
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 

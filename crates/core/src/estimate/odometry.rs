@@ -199,7 +199,7 @@ pub struct Odometry {
 }
 
 /// Wraps an angle difference into (−π, π].
-fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     let w = a - 2.0 * PI * (a / (2.0 * PI)).round();
     if w <= -PI { w + 2.0 * PI } else { w }
 }

@@ -57,6 +57,7 @@ pub fn sample(r: &LoopRecord) -> TelemetrySample {
         tick: r.tick,
         mode: super::telemetry_port::telemetry_mode(r.mode).code(),
         controller: controller_code(r.controller).code(),
+        slip: super::telemetry_port::slip_code(r.slip.as_ref()).code(),
         estimate: r.output.estimate.into(),
         reference: r.reference.state.into(),
         tau_virtual_nm: r.output.tau_virtual_nm.into(),

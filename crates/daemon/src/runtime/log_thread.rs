@@ -277,6 +277,7 @@ fn prefault(producer: &mut rtrb::Producer<LoopRecord>, consumer: &mut rtrb::Cons
         ramp: 0.0,
         mode: Mode::Idle,
         fault: None,
+        slip: None,
         command: None,
         link: LinkStatus::default(),
         timing: TickTiming::default(),

@@ -17,7 +17,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::Result;
-use bbr_telemetry::{FAULT_DETAIL_LEN, FaultCode, IpcConfig, TelemetryPublisher, TelemetrySample};
+use bbr_core::estimate::WheelSlip;
+use bbr_telemetry::{
+    FAULT_DETAIL_LEN, FaultCode, IpcConfig, SlipCode, TelemetryPublisher, TelemetrySample,
+};
 
 use super::port_thread::PortThread;
 use bbr_robot::safety::{FaultReason, Mode};
@@ -176,6 +179,19 @@ pub fn fault_code(reason: &FaultReason) -> FaultCode {
         FaultReason::NonFinite => FaultCode::NonFinite,
         FaultReason::NonFiniteCurrent { .. } => FaultCode::NonFiniteCurrent,
         FaultReason::OverrunStreak { .. } => FaultCode::OverrunStreak,
+        FaultReason::WheelSlip { .. } => FaultCode::WheelSlip,
+    }
+}
+
+/// The telemetry code of the slip detector's finding.
+pub fn slip_code(slip: Option<&WheelSlip>) -> SlipCode {
+    match slip.map(|s| s.wheel) {
+        None => SlipCode::None,
+        Some(Some(0)) => SlipCode::Wheel1,
+        Some(Some(1)) => SlipCode::Wheel2,
+        Some(Some(2)) => SlipCode::Wheel3,
+        // A slide names no wheel (and a wheel beyond the three is none).
+        Some(_) => SlipCode::Slide,
     }
 }
 
@@ -238,6 +254,30 @@ mod tests {
         set_fault(&mut s, Some(&FaultReason::SensorSilent { sensor: "imu" }));
         assert_eq!(s.fault(), Ok(FaultCode::SensorSilent));
         assert_eq!(s.fault_detail_str(), "the imu link is silent");
+        set_fault(
+            &mut s,
+            Some(&FaultReason::WheelSlip {
+                wheel: Some(1),
+                cause: "spin_up",
+                accel_rad_s2: 812.4,
+                spin_rad_s: 0.3,
+            }),
+        );
+        assert_eq!(s.fault(), Ok(FaultCode::WheelSlip));
+        assert_eq!(
+            s.fault_detail_str(),
+            "wheel 2 slips on the ball: it spun up at 812 rad/s^2"
+        );
+        let slip = |wheel| bbr_core::estimate::WheelSlip {
+            wheel,
+            cause: bbr_core::estimate::SlipCause::SpinUp,
+            accel_rad_s2: 0.0,
+            spin_rad_s: 0.0,
+        };
+        assert_eq!(slip_code(None), SlipCode::None);
+        assert_eq!(slip_code(Some(&slip(Some(0)))), SlipCode::Wheel1);
+        assert_eq!(slip_code(Some(&slip(Some(2)))), SlipCode::Wheel3);
+        assert_eq!(slip_code(Some(&slip(None))), SlipCode::Slide);
         set_fault(&mut s, None);
         assert_eq!(s.fault(), Ok(FaultCode::None));
         assert_eq!(s.fault_detail_str(), "");

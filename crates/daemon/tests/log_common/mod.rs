@@ -133,6 +133,8 @@ impl SimLoop {
             motor_fault_bits: 0,
             currents_a: None,
             overran: false,
+            wheel_angle_rad: frame.wheel_angle_rad,
+            ball_spin_rad: self.control.ball_spin_rad(),
         };
         let command_nm = self.safety.tick(&findings, &out.wheel_nm);
         self.control.scale_applied_torque(self.safety.ramp());
@@ -148,6 +150,7 @@ impl SimLoop {
             ramp: self.safety.ramp(),
             mode: self.safety.mode(),
             fault: self.safety.fault(),
+            slip: self.safety.slip(),
             link,
             timing: TickTiming {
                 deadline_ns: t_ns,
