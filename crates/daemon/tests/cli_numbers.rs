@@ -31,6 +31,7 @@ const TEXT_FLAGS: &[&str] = &[
     "motors",
     "param",
     "param2",
+    "effect",
     "file",
     "recovered",
     "to",

@@ -32,6 +32,11 @@ pub enum AnalyzeCommand {
     /// The largest extra delay of the wheel torques each controller takes,
     /// from its implemented loops and in the nonlinear simulation.
     DelayMargin(super::analyze_delay::DelayMarginArgs),
+    /// For each effect the thesis's model leaves out (slip, losses, the
+    /// drive, sensor errors, deformation), the value at which each
+    /// controller stops meeting requirement 4 or falls, in the nonlinear
+    /// simulation.
+    Effects(super::analyze_effects::EffectsArgs),
 }
 
 /// The controller on the command line.
@@ -390,6 +395,9 @@ pub fn run(cmd: &AnalyzeCommand) -> Result<ExitCode> {
         AnalyzeCommand::Thesis(args) => thesis(args),
         AnalyzeCommand::DelayMargin(args) => {
             super::analyze_delay::run(args).map(|()| ExitCode::SUCCESS)
+        }
+        AnalyzeCommand::Effects(args) => {
+            super::analyze_effects::run(args).map(|()| ExitCode::SUCCESS)
         }
     }
 }

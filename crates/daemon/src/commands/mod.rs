@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod analyze_delay;
+pub mod analyze_effects;
 pub mod bringup;
 pub mod cmd;
 pub mod config_check;

@@ -21,6 +21,7 @@
 //! - [`report`]: the markdown report of those.
 
 pub mod delay_margin;
+pub mod effects;
 pub mod params;
 pub mod plot;
 pub mod point;
