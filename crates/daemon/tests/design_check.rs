@@ -146,6 +146,7 @@ fn the_implementable_position_loop_s_margins() {
         }),
         torque_fir: None,
         gamma: 0.99,
+        extra_delay_s: 0.0,
     };
     let rows =
         bbr_tools::design::implemented_check::check_siso(&m, &SisoSpec::implementable(), &imp)

@@ -43,6 +43,7 @@ fn shipped() -> Implementation {
         }),
         torque_fir: None,
         gamma: 0.99,
+        extra_delay_s: 0.0,
     }
 }
 

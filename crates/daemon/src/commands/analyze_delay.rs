@@ -10,10 +10,12 @@ use anyhow::Result;
 use bbr_plant::sensors::profile::SensorProfile;
 use bbr_robot::assemble::LoopChoices;
 use bbr_robot::control_loop::ControllerKind;
-use bbr_robot::estimator::EstimatorKind;
+use bbr_robot::estimator::{AccelCompensation, EstimatorKind};
 use bbr_sim::run::SimSetup;
-use bbr_tools::analyze::delay_margin::{loop_delay_margin, simulated_delay_margin};
-use bbr_tools::design::implemented::Implementation;
+use bbr_tools::analyze::delay_margin::{
+    exact_loop_delay_margin, loop_delay_margin, simulated_delay_margin,
+};
+use bbr_tools::design::implemented::{AccelerometerModel, Implementation};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
@@ -58,6 +60,7 @@ fn bare_loop(rate_hz: f64) -> Implementation {
         gyro_average: None,
         torque_fir: None,
         gamma: bbr_robot::estimator::COMPLEMENTARY_GAMMA,
+        extra_delay_s: 0.0,
     }
 }
 
@@ -77,9 +80,55 @@ pub fn run(args: &DelayMarginArgs) -> Result<()> {
         Which::Siso => &[ControllerKind::Siso],
         Which::Both => &[ControllerKind::Lqr, ControllerKind::Siso],
     };
+    let compensation = args
+        .accel_compensation
+        .unwrap_or(LoopChoices::default().accel_compensation);
+    // The accelerometer as the simulation has it (the IMU where the
+    // sensor models put it), compensated as the estimator does; the
+    // velocity compensation is not modelled in the loops.
+    let accel_with = |profile: &SensorProfile| match compensation {
+        AccelCompensation::Velocity => None,
+        c => Some(AccelerometerModel {
+            imu_height_m: profile.imu.position_body_m[2],
+            g_m_s2: loaded.model.params().g,
+            model_compensated: c != AccelCompensation::None,
+            compensation_delay_ticks: profile.motor.delay_samples,
+        }),
+    };
+    // The simulation's (sensor models off) and the robot's (the thesis's
+    // sensors, whose motor model's delay the estimator's history takes).
+    let accel = accel_with(&SensorProfile::off());
+    let robot_accel = accel_with(&SensorProfile::thesis());
+    let max_s = f64::from(args.max_ms) * 1e-3;
     for &kind in kinds {
-        let bare = loop_delay_margin(&loaded.model, &config.lqr, &siso, kind, &bare_loop(rate_hz))?;
-        let robot = loop_delay_margin(&loaded.model, &config.lqr, &siso, kind, &robot_imp)?;
+        let bare = exact_loop_delay_margin(
+            &loaded.model,
+            &config.lqr,
+            &siso,
+            kind,
+            &bare_loop(rate_hz),
+            accel.as_ref(),
+            max_s,
+        )?;
+        let robot = exact_loop_delay_margin(
+            &loaded.model,
+            &config.lqr,
+            &siso,
+            kind,
+            &robot_imp,
+            robot_accel.as_ref(),
+            max_s,
+        )?;
+        // The classic figure: the phase margin over the crossover's
+        // angular frequency, the accelerometer taken as compensated.
+        let phase = loop_delay_margin(
+            &loaded.model,
+            &config.lqr,
+            &siso,
+            kind,
+            &bare_loop(rate_hz),
+            None,
+        )?;
         let setup = SimSetup {
             params: *loaded.model.params(),
             kinematics: loaded.model.kinematics(),
@@ -90,9 +139,7 @@ pub fn run(args: &DelayMarginArgs) -> Result<()> {
                 estimator: EstimatorKind::Complementary,
                 average_gyro: false,
                 torque_filter: false,
-                accel_compensation: args
-                    .accel_compensation
-                    .unwrap_or(LoopChoices::default().accel_compensation),
+                accel_compensation: compensation,
                 ..LoopChoices::default()
             },
             profile: SensorProfile::off(),
@@ -113,6 +160,8 @@ pub fn run(args: &DelayMarginArgs) -> Result<()> {
                     "controller": kind.name(),
                     "loop_margin_ms": bare_ms,
                     "loop": bare.as_ref().map(|b| b.loop_name.clone()),
+                    "accelerometer_modelled": accel.is_some(),
+                    "phase_margin_ms": phase.as_ref().map(|b| b.margin_s * 1e3),
                     "simulated_margin_ms": simulated.margin_ms,
                     "robot_margin_ms": robot_ms,
                     "runs": simulated.runs.iter().map(|r| json!({
@@ -127,11 +176,16 @@ pub fn run(args: &DelayMarginArgs) -> Result<()> {
         }
         match (bare_ms, &bare) {
             (Some(ms), Some(b)) => println!(
-                "{}: delay margin {ms:.2} ms from the implemented loops ({}), {:.2} ms in the nonlinear simulation ({:+.1}%)",
+                "{}: delay margin {ms:.2} ms from the implemented loops with the delay in them ({}; the accelerometer {}); the nonlinear simulation loses balance from {:.0} ms ({:.2} ms ± 0.5)",
                 kind.name(),
                 b.loop_name,
+                if accel.is_some() {
+                    "modelled"
+                } else {
+                    "taken as compensated"
+                },
+                simulated.margin_ms + 0.5,
                 simulated.margin_ms,
-                100.0 * (simulated.margin_ms - ms) / ms
             ),
             _ => println!(
                 "{}: the implemented loop is unstable; the nonlinear simulation loses balance from {:.2} ms",

@@ -247,6 +247,7 @@ pub(crate) fn implementation_of(
         gyro_average,
         torque_fir,
         gamma: bbr_robot::estimator::COMPLEMENTARY_GAMMA,
+        extra_delay_s: 0.0,
     })
 }
 

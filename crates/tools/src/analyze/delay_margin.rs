@@ -21,8 +21,10 @@
 //! comes off the margin: [`loop_delay_margin`] takes the implementation.
 
 use crate::design::check::CheckError;
-use crate::design::implemented::Implementation;
-use crate::design::implemented_check::{lqr_loops, siso_cascade_at_torque, siso_loops};
+use crate::design::implemented::{AccelerometerModel, Implementation};
+use crate::design::implemented_check::{
+    lqr_loops_with, siso_cascade_at_torque_with, siso_loops_with,
+};
 use bbr_core::siso::design::SisoSpec;
 use bbr_plant::BallBot;
 use bbr_plant::effects::PlantEffects;
@@ -40,32 +42,52 @@ pub struct LoopDelayMargin {
     pub loop_name: String,
 }
 
-/// The delay margin of `controller` (LQR or SISO) from its implemented
-/// loops broken at the torque input. `None` for a controller without such
-/// loops (none), or when a loop is unstable already.
-pub fn loop_delay_margin(
+/// The loops of `controller` broken at the torque input, the
+/// accelerometer's reading modelled with the estimator's model compensation
+/// (`accel`) or taken as compensated (`None`); none for `none`.
+fn torque_loops(
     model: &BallBot,
     lqr: &LqrConfig,
     siso: &SisoSpec,
     controller: ControllerKind,
     imp: &Implementation,
-) -> Result<Option<LoopDelayMargin>, CheckError> {
-    let loops: Vec<(String, crate::design::implemented::DiscreteLoop)> = match controller {
-        ControllerKind::Lqr | ControllerKind::Mpc => lqr_loops(model, lqr, imp)?,
+    accel: Option<&AccelerometerModel>,
+) -> Result<Vec<(String, crate::design::implemented::DiscreteLoop)>, CheckError> {
+    Ok(match controller {
+        ControllerKind::Lqr | ControllerKind::Mpc => lqr_loops_with(model, lqr, imp, accel)?,
         ControllerKind::Siso => {
-            let mut loops: Vec<_> = siso_loops(model, siso, imp)?
+            let mut loops: Vec<_> = siso_loops_with(model, siso, imp, accel)?
                 .into_iter()
                 .filter(|(name, _, _)| !name.contains("position"))
                 .map(|(n, l, _)| (n, l))
                 .collect();
             loops.push((
                 "SISO cascade at the torque, implemented".into(),
-                siso_cascade_at_torque(model, siso, imp)?,
+                siso_cascade_at_torque_with(model, siso, imp, accel)?,
             ));
             loops
         }
-        ControllerKind::None => return Ok(None),
-    };
+        ControllerKind::None => Vec::new(),
+    })
+}
+
+/// The delay margin of `controller` (LQR or SISO) from its implemented
+/// loops broken at the torque input: the smallest phase margin over the
+/// angular frequency of its crossover, accelerometer as in
+/// [`torque_loops`]. `None` for a controller without such loops (none), or
+/// when a loop is unstable already.
+pub fn loop_delay_margin(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    siso: &SisoSpec,
+    controller: ControllerKind,
+    imp: &Implementation,
+    accel: Option<&AccelerometerModel>,
+) -> Result<Option<LoopDelayMargin>, CheckError> {
+    let loops = torque_loops(model, lqr, siso, controller, imp, accel)?;
+    if loops.is_empty() {
+        return Ok(None);
+    }
     let mut best: Option<LoopDelayMargin> = None;
     for (name, l) in loops {
         let Some(dm) = l.delay_margin_s() else {
@@ -79,6 +101,72 @@ pub fn loop_delay_margin(
         }
     }
     Ok(best)
+}
+
+/// The delay margin of `controller` from its implemented loops with the
+/// delay itself in them (`Implementation::extra_delay_s`: whole ticks in
+/// the register, a tick's fraction within the interval): the smallest extra
+/// delay at which a loop's closed loop has an eigenvalue on or outside the
+/// unit circle, scanned in 0.25 ms steps up to `max_s` and bisected to
+/// 0.01 ms. Where the phase margin takes a delay as a phase lag at every
+/// frequency, this sees what a sampled loop does with a delay shorter than
+/// a tick: an accelerometer sampled at the tick reads the torque acting
+/// then, which such a delay does not move. `None` for a controller without
+/// loops, when a loop is unstable without extra delay, or when none is
+/// unstable up to `max_s`.
+pub fn exact_loop_delay_margin(
+    model: &BallBot,
+    lqr: &LqrConfig,
+    siso: &SisoSpec,
+    controller: ControllerKind,
+    imp: &Implementation,
+    accel: Option<&AccelerometerModel>,
+    max_s: f64,
+) -> Result<Option<LoopDelayMargin>, CheckError> {
+    // The first loop unstable with `extra_s` of delay, if any.
+    let unstable_at = |extra_s: f64| -> Result<Option<String>, CheckError> {
+        let at = Implementation {
+            extra_delay_s: extra_s,
+            ..imp.clone()
+        };
+        let loops = torque_loops(model, lqr, siso, controller, &at, accel)?;
+        Ok(loops
+            .into_iter()
+            .find(|(_, l)| l.spectral_radius(1.0) >= 1.0)
+            .map(|(n, _)| n))
+    };
+    if controller == ControllerKind::None || unstable_at(0.0)?.is_some() {
+        return Ok(None);
+    }
+    let step = 0.25e-3;
+    let mut lo = 0.0;
+    let mut hit = None;
+    let mut d = step;
+    while d <= max_s + 1e-12 {
+        if let Some(name) = unstable_at(d)? {
+            hit = Some((d, name));
+            break;
+        }
+        lo = d;
+        d += step;
+    }
+    let Some((mut hi, mut name)) = hit else {
+        return Ok(None);
+    };
+    while hi - lo > 1e-5 {
+        let mid = 0.5 * (lo + hi);
+        match unstable_at(mid)? {
+            Some(n) => {
+                hi = mid;
+                name = n;
+            }
+            None => lo = mid,
+        }
+    }
+    Ok(Some(LoopDelayMargin {
+        margin_s: 0.5 * (lo + hi),
+        loop_name: name,
+    }))
 }
 
 /// The growth of a run under one extra delay.

@@ -26,8 +26,14 @@
 //! closed loop's stability from the eigenvalues of `A + g B C`. What is not
 //! modelled: the Kalman filter's dynamics (the loops are those of the
 //! complementary estimator), the accelerometer's own acceleration (taken
-//! as compensated), the motor driver's current-loop lag (0.5 ms in the
-//! simulator's `thesis` profile: 2° at 11 Hz), noise and saturation.
+//! as compensated, unless the plant and the block are given an
+//! [`AccelerometerModel`]: `bbr analyze delay-margin` does, the
+//! requirement check does not), the motor driver's current-loop lag
+//! (0.5 ms in the simulator's `thesis` profile: 2° at 11 Hz), noise and
+//! saturation. A transport delay beyond the computation delay
+//! (`Implementation::extra_delay_s`) is in the loop exactly: its whole
+//! ticks in the register, its fraction of a tick delaying each torque's
+//! start within its interval.
 
 use bbr_core::lti::discretize::zoh;
 use bbr_core::lti::ss::DiscreteStateSpace;
@@ -49,6 +55,11 @@ pub struct Implementation {
     pub torque_fir: Option<Vec<f64>>,
     /// The complementary filter's γ (Eq. 5.1).
     pub gamma: f64,
+    /// A transport delay of the torque beyond `delay_ticks` \[s\] (any
+    /// length: its whole ticks join the delay's register, its fraction of a
+    /// tick delays each torque's start within the interval), to find the
+    /// delay at which the closed loop turns unstable from the loop itself.
+    pub extra_delay_s: f64,
 }
 
 /// The gyro's own samples within a tick, averaged (Sec. 5.1.2).
@@ -111,7 +122,7 @@ pub enum ImplementedError {
 
 /// One measured channel of the plant: a state read at the tick, or the
 /// average of the gyro's samples over the tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Measured {
     /// The state `index` at the tick (odometry's position, the
     /// accelerometer's tilt).
@@ -119,6 +130,53 @@ pub enum Measured {
     /// The rate state `index` as the gyro gives it (averaged if the
     /// implementation averages).
     Gyro(usize),
+    /// The accelerometer's tilt of the tilt state `tilt`, with the IMU's
+    /// own acceleration in it: `(1 − per_tilt) ψ − per_torque w`, `w` the
+    /// torque acting at the tick (the specific force's tilt is
+    /// ψ − a_imu/g, a_imu = p̈ + h ψ̈ = (c + h a) ψ + (d + h b) w on a plane;
+    /// see [`AccelerometerModel`]).
+    Accelerometer {
+        /// The tilt state.
+        tilt: usize,
+        /// (c + h a)/g.
+        per_tilt: f64,
+        /// (d + h b)/g \[rad/(N m)\].
+        per_torque: f64,
+    },
+}
+
+/// The accelerometer as the robot has it, for a loop that models its
+/// reading instead of taking it as compensated: the IMU `imu_height_m`
+/// above the ball's centre on the body's axis, and the estimator's `model`
+/// compensation (`[controller] accel_compensation = "model"`: it subtracts
+/// the acceleration the linear model predicts from the last estimate and
+/// the torque it commanded, so a torque that reaches the wheels later than
+/// commanded is subtracted before it acts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelerometerModel {
+    /// The IMU's height above the ball's centre \[m\].
+    pub imu_height_m: f64,
+    /// Gravity \[m/s²\].
+    pub g_m_s2: f64,
+    /// Whether the estimator compensates the reading with the model
+    /// (`model`, and `blend`, whose correction is a 0.5 Hz low-pass of it)
+    /// or not at all (`none`).
+    pub model_compensated: bool,
+    /// The ticks by which the estimator believes a command reaches the
+    /// wheels late (its torque history: the sensor profile's
+    /// `motor.delay_samples`).
+    pub compensation_delay_ticks: usize,
+}
+
+impl AccelerometerModel {
+    /// `(per_tilt, per_torque)` on `plane`: (c + h a)/g and (d + h b)/g.
+    pub fn coefficients(&self, plane: &super::plane::Plane) -> (f64, f64) {
+        let h = self.imu_height_m;
+        (
+            (plane.c + h * plane.a) / self.g_m_s2,
+            (plane.d + h * plane.b) / self.g_m_s2,
+        )
+    }
 }
 
 /// A continuous plant driven by one torque.
@@ -161,6 +219,28 @@ impl Plant {
             b: DVector::from_vec(vec![0.0, p.b]),
             measured: vec![Measured::AtTick(0), Measured::Gyro(1)],
         }
+    }
+
+    /// The plant with its accelerometer's tilt (the measured channel that
+    /// reads the tilt state `tilt` at the tick) carrying the IMU's own
+    /// acceleration (see [`AccelerometerModel`]).
+    pub fn with_accelerometer(
+        mut self,
+        tilt: usize,
+        plane: &super::plane::Plane,
+        model: &AccelerometerModel,
+    ) -> Self {
+        let (per_tilt, per_torque) = model.coefficients(plane);
+        for m in &mut self.measured {
+            if *m == Measured::AtTick(tilt) {
+                *m = Measured::Accelerometer {
+                    tilt,
+                    per_tilt,
+                    per_torque,
+                };
+            }
+        }
+        self
     }
 
     /// Yaw: ψ̈z = g τz, the rate ψ̇z the state (the gyro measures it; the
@@ -352,6 +432,49 @@ impl Block {
 }
 
 impl Block {
+    /// The block with the estimator's `model` compensation of the
+    /// accelerometer on its input `acc`: the tilt it reads is
+    /// `ψ_acc + per_tilt ψ̂₋ + per_torque τ_e`, ψ̂₋ the last estimate (state
+    /// 0) and τ_e the torque it computed `1 + delay_ticks` ticks before
+    /// (states of its own, added last: the estimator's torque history,
+    /// `[sensors] motor.delay_samples` long): the compensation knows the
+    /// torque as commanded, not as it reaches the wheels.
+    pub fn with_model_compensation(
+        &self,
+        acc: usize,
+        per_tilt: f64,
+        per_torque: f64,
+        delay_ticks: usize,
+    ) -> Self {
+        let (ns, ni) = (self.a.nrows(), self.b.ncols());
+        let chain = delay_ticks + 1;
+        let (q0, qe) = (ns, ns + delay_ticks);
+        let mut out = Self::zeros(ns + chain, ni);
+        out.a.view_mut((0, 0), (ns, ns)).copy_from(&self.a);
+        out.b.view_mut((0, 0), (ns, ni)).copy_from(&self.b);
+        out.c.view_mut((0, 0), (2, ns)).copy_from(&self.c);
+        out.d.copy_from(&self.d);
+        for r in 0..ns {
+            out.a[(r, 0)] += self.b[(r, acc)] * per_tilt;
+            out.a[(r, qe)] += self.b[(r, acc)] * per_torque;
+        }
+        for o in 0..2 {
+            out.c[(o, 0)] += self.d[(o, acc)] * per_tilt;
+            out.c[(o, qe)] += self.d[(o, acc)] * per_torque;
+        }
+        // τ₀' = the torque as computed (the break's row 1), τᵢ' = τᵢ₋₁.
+        for j in 0..ns + chain {
+            out.a[(q0, j)] = out.c[(1, j)];
+        }
+        for j in 0..ni {
+            out.b[(q0, j)] = out.d[(1, j)];
+        }
+        for i in 1..chain {
+            out.a[(q0 + i, q0 + i - 1)] = 1.0;
+        }
+        out
+    }
+
     /// The SISO cascade on one plane broken at the torque: the position
     /// controller's tilt reference fed to the tilt compensator inside the
     /// block ([`Block::plane_cascade`] with its break closed), the torque
@@ -415,6 +538,10 @@ pub struct DiscreteLoop {
     pub dt_s: f64,
 }
 
+/// The plant's state at an instant of a tick's interval: (Φ, the share of
+/// the torque of the interval before, the share of the interval's own).
+type IntervalShares = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// Assembles the implemented loop of `plant` and `block` (see the module's
 /// documentation).
 pub fn assemble(
@@ -445,17 +572,61 @@ pub fn assemble(
             want: m + 1,
         });
     }
+    let extra = imp.extra_delay_s;
+    if !(extra.is_finite() && (0.0..=10.0).contains(&extra)) {
+        return Err(ImplementedError::Setting {
+            field: "extra_delay_s",
+            value: extra,
+            reason: "must be finite and in [0, 10] s",
+        });
+    }
+    // The extra delay's whole ticks join the register; its fraction f of
+    // a tick delays each torque's start within its interval: over
+    // [(k−1)T, kT) the plant sees w₋ (the torque before) for f, then w.
+    let whole_ticks = (extra / t).floor();
+    let mut frac = extra - whole_ticks * t;
+    if frac < 1e-9 * t {
+        frac = 0.0;
+    }
+    let whole_ticks = whole_ticks as usize;
     let bmat = DMatrix::from_column_slice(n, 1, plant.b.as_slice());
     let hold = |tau: f64| {
+        if tau <= 0.0 {
+            return Ok((DMatrix::identity(n, n), DMatrix::zeros(n, 1)));
+        }
         zoh(&plant.a, &bmat, tau).map_err(|e| ImplementedError::Discretize(e.to_string()))
     };
-    let (phi, gam) = hold(t)?;
-    // The raw measurements y = Ys s + Yw w.
+    // x at time te into the interval: Φ(te) s + (w₋'s share) w₋ + (w's) w.
+    let at = |te: f64| -> Result<IntervalShares, ImplementedError> {
+        let (p, _) = hold(te)?;
+        if te <= frac {
+            let (_, gm) = hold(te)?;
+            return Ok((p, gm, DMatrix::zeros(n, 1)));
+        }
+        let (pf, _) = hold(te - frac)?;
+        let (_, gf) = hold(frac)?;
+        let (_, g) = hold(te - frac)?;
+        Ok((p, &pf * gf, g))
+    };
+    let (phi, gam_prev, gam) = at(t)?;
+    // The raw measurements y = Ys s + Yw w + Ywm w₋.
     let mut ys = DMatrix::<f64>::zeros(m, n);
     let mut yw = DVector::<f64>::zeros(m);
+    let mut ywm = DVector::<f64>::zeros(m);
     for (row, what) in plant.measured.iter().enumerate() {
+        // The accelerometer: (1 − per_tilt) ψ(k) − per_torque w.
+        let (scale, per_w) = match *what {
+            Measured::Accelerometer {
+                per_tilt,
+                per_torque,
+                ..
+            } => (1.0 - per_tilt, -per_torque),
+            _ => (1.0, 0.0),
+        };
         let (index, offsets): (usize, Vec<f64>) = match (*what, imp.gyro_average) {
-            (Measured::AtTick(i), _) | (Measured::Gyro(i), None) => (i, vec![0.0]),
+            (Measured::AtTick(i), _)
+            | (Measured::Gyro(i), None)
+            | (Measured::Accelerometer { tilt: i, .. }, _) => (i, vec![0.0]),
             (Measured::Gyro(i), Some(g)) => {
                 if !(g.raw_rate_hz.is_finite() && g.raw_rate_hz > 0.0)
                     || g.samples == 0
@@ -475,16 +646,15 @@ pub fn assemble(
         };
         let share = 1.0 / offsets.len() as f64;
         for tau in offsets {
-            let (p, q) = if tau == 0.0 {
-                (phi.clone(), gam.clone())
-            } else {
-                hold(t - tau)?
-            };
+            let (p, qm, q) = at(t - tau)?;
             for j in 0..n {
-                ys[(row, j)] += share * p[(index, j)];
+                ys[(row, j)] += scale * share * p[(index, j)];
             }
-            yw[row] += share * q[(index, 0)];
+            yw[row] += scale * share * q[(index, 0)];
+            ywm[row] += scale * share * qm[(index, 0)];
         }
+        // The torque acting at the tick: w (f is under a tick).
+        yw[row] += per_w;
     }
     let taps = imp.torque_fir.clone().unwrap_or_else(|| vec![1.0]);
     if taps.is_empty() || taps.iter().any(|h| !h.is_finite()) {
@@ -494,16 +664,23 @@ pub fn assemble(
             reason: "needs at least one finite tap",
         });
     }
-    let d = imp.delay_ticks;
+    let d = imp.delay_ticks + whole_ticks;
     let r = d + taps.len() - 1;
     let nc = block.a.nrows();
-    let (is, iw, ir, ie) = (0, n, n + 1, n + 1 + r);
+    // w₋, the torque of the interval before, is a state only with a
+    // fraction of a tick of delay.
+    let nwm = usize::from(frac > 0.0);
+    let (is, iw, iwm, ir) = (0, n, n + 1, n + 1 + nwm);
+    let ie = ir + r;
     let size = ie + nc;
     // The torque commanded: τ = Tz z + Tv v.
     let dy_tau = block.d.view((0, 0), (1, m));
     let mut tz = DMatrix::<f64>::zeros(1, size);
     tz.view_mut((0, is), (1, n)).copy_from(&(dy_tau * &ys));
     tz[(0, iw)] = (dy_tau * &yw)[(0, 0)];
+    if nwm == 1 {
+        tz[(0, iwm)] = (dy_tau * &ywm)[(0, 0)];
+    }
     tz.view_mut((0, ie), (1, nc))
         .copy_from(&block.c.view((0, 0), (1, nc)));
     let tv = block.d[(0, m)];
@@ -511,10 +688,16 @@ pub fn assemble(
     let mut b = DVector::<f64>::zeros(size);
     // Measurement noise n enters where the measurements do.
     let mut b_noise = DMatrix::<f64>::zeros(size, m);
-    // s' = Φ s + Γ w.
+    // s' = Φ s + Γ w (+ Γ₋ w₋ with a fraction of a tick of delay), w₋' = w.
     a.view_mut((is, is), (n, n)).copy_from(&phi);
     for i in 0..n {
         a[(is + i, iw)] = gam[(i, 0)];
+        if nwm == 1 {
+            a[(is + i, iwm)] = gam_prev[(i, 0)];
+        }
+    }
+    if nwm == 1 {
+        a[(iwm, iw)] = 1.0;
     }
     // w' = Σ h_i τ(k − d − i): τ(k − j) is τ itself for j = 0, else reg[j − 1].
     for (i, h) in taps.iter().enumerate() {
@@ -549,8 +732,12 @@ pub fn assemble(
     a.view_mut((ie, is), (nc, n)).copy_from(&(be_y * &ys));
     b_noise.view_mut((ie, 0), (nc, m)).copy_from(&be_y);
     let bw = be_y * &yw;
+    let bwm = be_y * &ywm;
     for i in 0..nc {
         a[(ie + i, iw)] = bw[i];
+        if nwm == 1 {
+            a[(ie + i, iwm)] = bwm[i];
+        }
         b[ie + i] = block.b[(i, m)];
     }
     a.view_mut((ie, ie), (nc, nc)).copy_from(&block.a);
@@ -559,6 +746,9 @@ pub fn assemble(
     let mut c = DMatrix::<f64>::zeros(1, size);
     c.view_mut((0, is), (1, n)).copy_from(&(do_y * &ys));
     c[(0, iw)] = (do_y * &yw)[(0, 0)];
+    if nwm == 1 {
+        c[(0, iwm)] = (do_y * &ywm)[(0, 0)];
+    }
     c.view_mut((0, ie), (1, nc))
         .copy_from(&block.c.view((1, 0), (1, nc)));
     debug_assert!(block.d[(1, m)] == 0.0, "the break's output reads v");

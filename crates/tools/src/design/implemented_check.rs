@@ -10,7 +10,9 @@
 //! loop's frequencies end at the Nyquist frequency (100 Hz at 200 Hz).
 
 use super::check::{CheckError, MarginFigures, Row, margin_rows};
-use super::implemented::{Block, DiscreteLoop, Implementation, Plant, assemble};
+use super::implemented::{
+    AccelerometerModel, Block, DiscreteLoop, Implementation, Plant, assemble,
+};
 use super::plane::Plane;
 use bbr_core::control::siso::SisoLaw;
 use bbr_core::siso::design::{Requirements, SisoSpec, design_siso};
@@ -24,6 +26,43 @@ pub fn lqr_loops(
     config: &LqrConfig,
     imp: &Implementation,
 ) -> Result<Vec<(String, DiscreteLoop)>, CheckError> {
+    lqr_loops_with(model, config, imp, None)
+}
+
+/// The plane's plant, its accelerometer's tilt (the measured tilt state
+/// `tilt`) carrying the IMU's acceleration when `accel` is given.
+fn measured(plant: Plant, tilt: usize, plane: &Plane, accel: Option<&AccelerometerModel>) -> Plant {
+    match accel {
+        Some(a) => plant.with_accelerometer(tilt, plane, a),
+        None => plant,
+    }
+}
+
+/// The block with the estimator's model compensation of the accelerometer
+/// on its input `acc`, when `accel` is given.
+fn compensated(
+    block: Block,
+    acc: usize,
+    plane: &Plane,
+    accel: Option<&AccelerometerModel>,
+) -> Block {
+    match accel {
+        Some(a) if a.model_compensated => {
+            let (per_tilt, per_torque) = a.coefficients(plane);
+            block.with_model_compensation(acc, per_tilt, per_torque, a.compensation_delay_ticks)
+        }
+        _ => block,
+    }
+}
+
+/// [`lqr_loops`], with the accelerometer modelled (`accel`) or taken as
+/// compensated (`None`).
+pub fn lqr_loops_with(
+    model: &BallBot,
+    config: &LqrConfig,
+    imp: &Implementation,
+    accel: Option<&AccelerometerModel>,
+) -> Result<Vec<(String, DiscreteLoop)>, CheckError> {
     let gains = design_lqr(model, config)?;
     let lin = LinearModel::upright(model)?;
     let p = model.params();
@@ -34,8 +73,13 @@ pub fn lqr_loops(
     let plane = Plane::y(&lin, &m);
     // The y plane: (y_S, ψx, ẏ_S, ψ̇x) at (1, 2, 6, 7); τx is row 0.
     let pitch = assemble(
-        &Plant::plane(plane),
-        &Block::plane_state_feedback([k[(0, 1)], k[(0, 2)], k[(0, 6)], k[(0, 7)]], imp),
+        &measured(Plant::plane(plane), 1, &plane, accel),
+        &compensated(
+            Block::plane_state_feedback([k[(0, 1)], k[(0, 2)], k[(0, 6)], k[(0, 7)]], imp),
+            1,
+            &plane,
+            accel,
+        ),
         imp,
     )?;
     let g = (lin.b * m)[(9, 2)];
@@ -56,6 +100,17 @@ pub fn siso_loops(
     spec: &SisoSpec,
     imp: &Implementation,
 ) -> Result<Vec<(String, DiscreteLoop, Requirements)>, CheckError> {
+    siso_loops_with(model, spec, imp, None)
+}
+
+/// [`siso_loops`], with the accelerometer modelled (`accel`) or taken as
+/// compensated (`None`).
+pub fn siso_loops_with(
+    model: &BallBot,
+    spec: &SisoSpec,
+    imp: &Implementation,
+    accel: Option<&AccelerometerModel>,
+) -> Result<Vec<(String, DiscreteLoop, Requirements)>, CheckError> {
     let design = design_siso(&bbr_robot::assemble::siso_plants(model)?, spec)?;
     let law = SisoLaw::new(&design, imp.dt_s)?;
     let lin = LinearModel::upright(model)?;
@@ -64,8 +119,13 @@ pub fn siso_loops(
     let plane = Plane::y(&lin, &m);
     let g = (lin.b * m)[(9, 2)];
     let pitch = assemble(
-        &Plant::tilt(plane),
-        &Block::plane_tilt_compensator(law.pitch_block(), imp),
+        &measured(Plant::tilt(plane), 0, &plane, accel),
+        &compensated(
+            Block::plane_tilt_compensator(law.pitch_block(), imp),
+            0,
+            &plane,
+            accel,
+        ),
         imp,
     )?;
     let yaw = assemble(
@@ -74,8 +134,13 @@ pub fn siso_loops(
         imp,
     )?;
     let position = assemble(
-        &Plant::plane(plane),
-        &Block::plane_cascade(law.pitch_block(), &law.position_y_block(), imp),
+        &measured(Plant::plane(plane), 1, &plane, accel),
+        &compensated(
+            Block::plane_cascade(law.pitch_block(), &law.position_y_block(), imp),
+            1,
+            &plane,
+            accel,
+        ),
         imp,
     )?;
     Ok(vec![
@@ -106,14 +171,31 @@ pub fn siso_cascade_at_torque(
     spec: &SisoSpec,
     imp: &Implementation,
 ) -> Result<DiscreteLoop, CheckError> {
+    siso_cascade_at_torque_with(model, spec, imp, None)
+}
+
+/// [`siso_cascade_at_torque`], with the accelerometer modelled (`accel`)
+/// or taken as compensated (`None`).
+pub fn siso_cascade_at_torque_with(
+    model: &BallBot,
+    spec: &SisoSpec,
+    imp: &Implementation,
+    accel: Option<&AccelerometerModel>,
+) -> Result<DiscreteLoop, CheckError> {
     let design = design_siso(&bbr_robot::assemble::siso_plants(model)?, spec)?;
     let law = SisoLaw::new(&design, imp.dt_s)?;
     let lin = LinearModel::upright(model)?;
     let p = model.params();
     let m = decoupling_matrix(p.alpha_rad, p.beta_rad);
+    let plane = Plane::y(&lin, &m);
     Ok(assemble(
-        &Plant::plane(Plane::y(&lin, &m)),
-        &Block::plane_cascade_at_torque(law.pitch_block(), &law.position_y_block(), imp),
+        &measured(Plant::plane(plane), 1, &plane, accel),
+        &compensated(
+            Block::plane_cascade_at_torque(law.pitch_block(), &law.position_y_block(), imp),
+            1,
+            &plane,
+            accel,
+        ),
         imp,
     )?)
 }
