@@ -207,6 +207,12 @@ impl Config {
                 error,
             })?;
         config
+            .slip_limit_above_the_encoders_counts()
+            .map_err(|error| LoadError::Invalid {
+                origin: origin.to_string(),
+                error,
+            })?;
+        config
             .mpc
             .validate(config.lqr.loop_rate_hz)
             .map_err(|error| LoadError::InvalidMpc {
@@ -221,6 +227,35 @@ impl Config {
                 error,
             })?;
         Ok(config)
+    }
+
+    /// The slip detector's acceleration limit against the motor board's
+    /// encoders ([`encoder_counts_accel_rad_s2`]): a limit below what the
+    /// counts alone make fires on them (at 200 Hz: encoders under
+    /// about 1005 counts a turn with the default 500 rad/s²). Encoders
+    /// given in turns (ODrive) are not counted.
+    fn slip_limit_above_the_encoders_counts(&self) -> Result<(), bbr_plant::ConfigError> {
+        let Some(bbr_io::config::IoConfig {
+            motors: bbr_io::config::MotorsConfig::Board(board),
+            ..
+        }) = &self.serial
+        else {
+            return Ok(());
+        };
+        let rate_hz = self.lqr.loop_rate_hz;
+        let counts_rad_s2 = encoder_counts_accel_rad_s2(board.counts_per_rev, rate_hz);
+        let limit = self.safety.slip_accel_limit_rad_s2;
+        if limit < counts_rad_s2 {
+            return Err(bbr_plant::ConfigError::Invalid {
+                field: "safety.slip_accel_limit_rad_s2".into(),
+                value: limit.to_string(),
+                rule: format!(
+                    "must be at least {counts_rad_s2:.0} rad/s^2: serial.motors.board.counts_per_rev = {} at {rate_hz} Hz reads a steadily turning wheel's acceleration {counts_rad_s2:.0} rad/s^2 off (two counts a tick squared), so the slip detector would fire on the counts",
+                    board.counts_per_rev
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// The `[excite]` test signal for `seconds` (`--excite`), within the
@@ -285,6 +320,15 @@ impl Config {
     pub fn robot_params(&self) -> Result<RobotParams, ConfigError> {
         RobotParams::from_config(&self.robot)
     }
+}
+
+/// How far off a wheel's acceleration is read from encoders of
+/// `counts_per_rev` at `rate_hz` \[rad/s²\]: an angle read to a count is off
+/// by up to half a count, so a second difference by up to two counts a
+/// tick squared, `4π / (counts_per_rev T²)`. The slip detector's limit must
+/// be above it, or it fires on the counts.
+pub fn encoder_counts_accel_rad_s2(counts_per_rev: u32, rate_hz: f64) -> f64 {
+    4.0 * std::f64::consts::PI / f64::from(counts_per_rev.max(1)) * rate_hz * rate_hz
 }
 
 #[cfg(test)]

@@ -133,6 +133,36 @@ fn each_value_that_switched_a_check_off_is_refused_with_its_bound() {
         msg.contains("imu.timeout_ms") && msg.contains("must be 1 to 1000 ms, is 100000000"),
         "{msg}"
     );
+    // The slip detector's limit against the motor board's encoders: 512
+    // counts a turn read a steady wheel 982 rad/s^2 off at 200 Hz (two
+    // counts a tick squared), so the default 500 would fire on the counts.
+    let coarse = SERIAL.replacen("counts_per_rev = 56463", "counts_per_rev = 512", 1);
+    let msg = refusal(&format!("{SHIPPED}\n{coarse}"));
+    assert!(
+        msg.contains("safety.slip_accel_limit_rad_s2 = 500: must be at least 982 rad/s^2")
+            && msg.contains("serial.motors.board.counts_per_rev = 512 at 200 Hz"),
+        "{msg}"
+    );
+    Config::from_toml(&format!("{SHIPPED}\n{SERIAL}"), "robot.toml").unwrap();
+    // The same for the encoders given on the command line, before a port
+    // is opened.
+    each_refused(
+        &[vec![
+            "run",
+            "--imu",
+            "/no/such/imu",
+            "--motors",
+            "/no/such/motors",
+            "--counts-per-rev",
+            "512",
+            "--no-telemetry",
+        ]],
+        &[
+            "--counts-per-rev 512",
+            "982 rad/s^2",
+            "[safety] slip_accel_limit_rad_s2 = 500",
+        ],
+    );
     // The defaults sit inside every bound.
     Config::from_toml(SHIPPED, "robot.toml").unwrap();
 }

@@ -613,6 +613,17 @@ fn open_link(
             let counts_per_rev = args
                 .counts_per_rev
                 .unwrap_or_else(|| board_counts_per_rev(profile));
+            let counts_rad_s2 = crate::config::encoder_counts_accel_rad_s2(
+                counts_per_rev,
+                loaded.config.lqr.loop_rate_hz,
+            );
+            let limit = loaded.config.safety.slip_accel_limit_rad_s2;
+            if limit < counts_rad_s2 {
+                bail!(
+                    "--counts-per-rev {counts_per_rev}: the encoders read a steadily turning wheel's acceleration {counts_rad_s2:.0} rad/s^2 off at {} Hz (two counts a tick squared), above [safety] slip_accel_limit_rad_s2 = {limit}: the slip detector would fire on the counts; raise the limit (at most 1000) or use finer encoders",
+                    loaded.config.lqr.loop_rate_hz
+                );
+            }
             let imu_cfg = ImuConfig {
                 protocol: args.imu_protocol,
                 witmotion: None,
