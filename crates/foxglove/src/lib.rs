@@ -6,7 +6,7 @@
 //! | --- | --- | --- |
 //! | [`TOPIC_TRANSFORMS`] `/tf` | `foxglove.FrameTransforms` | every tick: `world → ball → body` from the estimate, `world → true_ball → true_body` from the true state when the robot is simulated, and `body → wheel_1..3` |
 //! | [`TOPIC_SCENE`] `/scene` | `foxglove.SceneUpdate` | the ball (a sphere), the body (the two cuboids of Sec. 2.7.2) and the wheels (cylinders), drawn in the estimate's frames, the true robot translucent in its own; the reference: its target and its path so far |
-//! | [`TOPIC_LOG`] `/log` | `foxglove.Log` | a line for every command taken (accepted or refused), mode change, fault and controller change, at its tick |
+//! | [`TOPIC_LOG`] `/log` | `foxglove.Log` | a line for every command taken (accepted or refused), mode change, fault and controller change, and for each slip the detector finds (a warning at its start, an entry at its end), at its tick |
 //!
 //! The body is drawn as the model sees it: its frame at the ball's centre,
 //! `world_from_body` = Rz(ψz) Ry(ψy) Rx(−ψx) (`bbr_plant::kinematics`), the
@@ -105,6 +105,9 @@ pub struct TickView<'a> {
     /// The last command taken since the tick before: its name and whether
     /// it was accepted.
     pub command: Option<(&'a str, bool)>,
+    /// The slip detector's finding this tick, in words (a warning when it
+    /// starts, an entry when the wheels roll again).
+    pub slip: Option<&'a str>,
 }
 
 /// One message of the view.
@@ -402,6 +405,7 @@ pub struct View {
     mode: String,
     fault: Option<String>,
     controller: String,
+    slipping: bool,
     trail: Vec<[f64; 2]>,
     trail_due_ns: u64,
 }
@@ -415,6 +419,7 @@ impl View {
             mode: String::new(),
             fault: None,
             controller: String::new(),
+            slipping: false,
             trail: Vec::new(),
             trail_due_ns: 0,
         }
@@ -466,6 +471,20 @@ impl View {
                 format!("command {name}: {verdict}"),
             )))?;
         }
+        match (view.slip, self.slipping) {
+            (Some(what), false) => emit(ViewMessage::Log(log_entry(
+                view.t_ns,
+                Level::Warning,
+                format!("slip: {what}"),
+            )))?,
+            (None, true) => emit(ViewMessage::Log(log_entry(
+                view.t_ns,
+                Level::Info,
+                "slip ended: the wheels roll".to_string(),
+            )))?,
+            _ => {}
+        }
+        self.slipping = view.slip.is_some();
         if view.controller != self.controller {
             let first = self.controller.is_empty();
             self.controller = view.controller.to_string();
@@ -543,6 +562,7 @@ mod tests {
             fault: None,
             controller: "lqr",
             command: None,
+            slip: None,
         };
         let tf = frame_transforms(&geometry(), &view);
         assert_eq!(tf.transforms.len(), 5);
@@ -555,6 +575,55 @@ mod tests {
         let want = Frames::new(0.2, -0.1, 0.7).n;
         assert!((n - want).norm() < 1e-12, "{n} vs {want}");
         assert_eq!(body.timestamp.unwrap().total_nanos(), 2_500_000_000);
+    }
+
+    /// A slip is a warning when it starts and an entry when it ends, not a
+    /// line a tick.
+    #[test]
+    fn a_slip_is_logged_when_it_starts_and_when_it_ends() {
+        let mut v = View::new(geometry());
+        let x = [0.0; 10];
+        let mut lines = Vec::new();
+        for (k, slip) in [
+            None,
+            Some("wheel 2 spins up at 812 rad/s^2"),
+            Some("wheel 2 spins up at 900 rad/s^2"),
+            None,
+            None,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            v.tick::<()>(
+                &TickView {
+                    t_ns: k as u64 * 5_000_000,
+                    estimate: &x,
+                    truth: None,
+                    reference: &x,
+                    mode: "balancing",
+                    fault: None,
+                    controller: "lqr",
+                    command: None,
+                    slip,
+                },
+                |m| {
+                    if let ViewMessage::Log(l) = m {
+                        lines.push((k, l.level, l.message));
+                    }
+                    Ok(())
+                },
+            )
+            .unwrap();
+        }
+        let slips: Vec<_> = lines.iter().filter(|l| l.2.starts_with("slip")).collect();
+        assert_eq!(slips.len(), 2, "{lines:?}");
+        assert_eq!(slips[0].0, 1);
+        assert_eq!(slips[0].1, Level::Warning as i32);
+        assert_eq!(slips[0].2, "slip: wheel 2 spins up at 812 rad/s^2");
+        assert_eq!(
+            (slips[1].0, slips[1].2.as_str()),
+            (3, "slip ended: the wheels roll")
+        );
     }
 
     /// Each wheel touches the ball: its centre r_S + r_W from the ball's
@@ -590,6 +659,7 @@ mod tests {
                     fault,
                     controller: "lqr",
                     command: None,
+                    slip: None,
                 },
                 |m| {
                     got.push(m);

@@ -381,6 +381,7 @@ fn write_view(
     let truth: Option<[f64; 10]> = rec.frame.truth.as_ref().map(|t| t.state.into());
     let reference: [f64; 10] = rec.reference.state.into();
     let fault = rec.fault.as_ref().map(ToString::to_string);
+    let slip = rec.slip.as_ref().map(ToString::to_string);
     let tick = bbr_foxglove::TickView {
         t_ns: rec.t_ns,
         estimate: &estimate,
@@ -390,6 +391,7 @@ fn write_view(
         fault: fault.as_deref(),
         controller: rec.controller.name(),
         command: rec.command.map(|c| (c.kind.name(), c.accepted)),
+        slip: slip.as_deref(),
     };
     view.tick(&tick, |m| {
         let index = bbr_foxglove::TOPICS

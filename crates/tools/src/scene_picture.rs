@@ -474,6 +474,7 @@ mod tests {
                 fault: None,
                 controller: "lqr",
                 command: None,
+                slip: None,
             },
         );
         let f = frames(&tf);

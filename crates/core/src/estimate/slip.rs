@@ -111,6 +111,24 @@ pub struct WheelSlip {
     pub spin_rad_s: f64,
 }
 
+impl std::fmt::Display for WheelSlip {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.wheel {
+            Some(w) => write!(
+                f,
+                "wheel {} spins up at {:.0} rad/s^2",
+                w + 1,
+                self.accel_rad_s2
+            ),
+            None => write!(
+                f,
+                "a wheel slides: the wheels imply a ball spin of {:.2} rad/s about the vertical",
+                self.spin_rad_s
+            ),
+        }
+    }
+}
+
 /// The detector: O(1), allocation-free, `Copy`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlipDetector {

@@ -274,6 +274,13 @@ fn forward(view: &mut View, channels: &Channels, s: &TelemetrySample, log_time: 
         // The telemetry carries no commands; the app's own are logged with
         // their answers.
         command: None,
+        slip: match s.slip() {
+            Ok(bbr_telemetry::SlipCode::Wheel1) => Some("wheel 1 spins up"),
+            Ok(bbr_telemetry::SlipCode::Wheel2) => Some("wheel 2 spins up"),
+            Ok(bbr_telemetry::SlipCode::Wheel3) => Some("wheel 3 spins up"),
+            Ok(bbr_telemetry::SlipCode::Slide) => Some("a wheel slides"),
+            _ => None,
+        },
     };
     let _ = view.tick::<()>(&tick, |m| {
         channels.log(m.topic(), &m.encode_to_vec(), log_time);
