@@ -2,20 +2,25 @@
 //! (issue 18): 1000 plans along the move to (3, 1) with pushes and from a
 //! start outside the tilt and speed bounds, each solved by the Riccati
 //! solver at the default tolerance (1e-8) and by clarabel at 1e-10 (the
-//! reference: clarabel at its default 1e-8 is itself up to 6e-4 N m off in
-//! the first input and 1e-2 in the cost from its 1e-10 solution, so it
-//! cannot referee 1e-6). The first inputs are compared relative to the
-//! input's size (at least 1 N m), the costs relative to the cost (at least
-//! 1); the cost is evaluated here from each plan's states and inputs,
-//! independently of either solver.
+//! reference), 1e-8 (its default) and 1e-12. The first inputs are compared
+//! relative to the input's size (at least 1 N m), the costs relative to the
+//! cost (at least 1); the cost is evaluated here from each plan's states
+//! and inputs, independently of either solver.
 //!
-//! The costs agree to 1e-5 (measured: 4e-7 at worst, clarabel at 1e-8 5e-7).
-//! The first inputs do
-//! not agree to the 1e-6 issue 18 asks: the optimum is flat along the
-//! inputs when the wheel-torque bound is active (a 1e-8 change of the cost
-//! moves u₀ by 1e-3), and the Riccati solver's accuracy ends near a 1e-8
-//! gap (see `riccati_ipm`); measured 2.3e-3 at worst. That bound is the
-//! ignored test.
+//! The costs agree to 1e-5 (measured: 1.9e-7 at worst, clarabel at 1e-8
+//! 5.1e-7). The first inputs do not agree to the 1e-6 issue 18 asks, and
+//! no solver in double precision can be held to it here: the optimum is
+//! flat along the first input. Its weight is r = 1 (1/(1 N m)²) against a
+//! cost of 1e3 (the move) to 1e9 (a start outside the bounds, the slacks'
+//! penalty), and a solution whose cost is δ above the optimum's can have
+//! its inputs √(2δ/r) away (the cost is r-strongly convex in them). A first
+//! input within 1e-6 needs δ ≤ 5e-13, a relative gap of 2.5e-16 at a cost
+//! of 2e3: beneath double precision's 2.2e-16. clarabel shows it on
+//! itself: its first input moves by 6.3e-4 between its tolerances 1e-8 and
+//! 1e-10 and by 1.3e-4 between 1e-10 and 1e-12 (√100 = 10× less per
+//! 100× the tolerance, at best; measured 5×). The Riccati solver's first
+//! input is 2.6e-3 off clarabel's at 1e-10 (its gap tolerance is 1e-6 of
+//! the cost, see `riccati_ipm`). The 1e-6 bound is the ignored test.
 
 mod mpc_common;
 
@@ -90,6 +95,8 @@ struct Agreement {
     /// clarabel at 1e-8 against 1e-10.
     clarabel_du: f64,
     clarabel_dj: f64,
+    /// clarabel at 1e-10 (the reference) against 1e-12.
+    reference_du: f64,
 }
 
 fn percentile(v: &mut [u32], q: f64) -> u32 {
@@ -112,6 +119,7 @@ fn clarabel(tolerance: f64) -> MpcPlanner {
 fn agreement() -> Agreement {
     let mut reference = clarabel(1e-10);
     let mut default_clarabel = clarabel(1e-8);
+    let mut tight = clarabel(1e-12);
     let ours = MpcSettings::builder()
         .solver(MpcSolverKind::Riccati)
         .build()
@@ -126,6 +134,7 @@ fn agreement() -> Agreement {
         worst_dj_at: 0,
         clarabel_du: 0.0,
         clarabel_dj: 0.0,
+        reference_du: 0.0,
     };
     let (mut it_c, mut it_r) = (Vec::new(), Vec::new());
     let mut active = 0;
@@ -149,6 +158,10 @@ fn agreement() -> Agreement {
         let pr = riccati
             .solve(input.t0_s, &input.x0, &input.preview)
             .unwrap_or_else(|e| panic!("riccati, plan {i}: {e}"));
+        let pt = tight
+            .solve(input.t0_s, &input.x0, &input.preview)
+            .unwrap_or_else(|e| panic!("clarabel at 1e-12, plan {i}: {e}"));
+        a.reference_du = a.reference_du.max(du(&pc, &pt));
         it_c.push(pd.iterations);
         it_r.push(pr.iterations);
         let jc = cost(&reference, &pc, &input.preview);
@@ -179,7 +192,7 @@ fn agreement() -> Agreement {
     println!(
         "1000 plans against clarabel at 1e-10: riccati max |Δu0| {:.2e} (plan {}, relative to \
          max(|u0|, 1 N m)), max |ΔJ| {:.2e} (plan {}, relative to max(J, 1)); clarabel at 1e-8: \
-         max |Δu0| {:.2e}, max |ΔJ| {:.2e}; {active} plans with a bound binding; iterations \
+         max |Δu0| {:.2e}, max |ΔJ| {:.2e}; clarabel at 1e-10 against 1e-12: max |Δu0| {:.2e}; {active} plans with a bound binding; iterations \
          clarabel (1e-8) median {} max {}, riccati median {} max {} (warm started); riccati \
          counts {counts:?}",
         a.worst_du,
@@ -188,6 +201,7 @@ fn agreement() -> Agreement {
         a.worst_dj_at,
         a.clarabel_du,
         a.clarabel_dj,
+        a.reference_du,
         percentile(&mut it_c, 0.5),
         percentile(&mut it_c, 1.0),
         percentile(&mut it_r, 0.5),
@@ -203,7 +217,8 @@ fn agreement() -> Agreement {
 #[test]
 fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
     let a = agreement();
-    // README, "The QP solver": 4.4e-7 in the cost (measured 4.35e-7).
+    // Issue 18 asks 1e-5; README, "The QP solver": 1.9e-7 (measured
+    // 1.94e-7), below clarabel's own at its default tolerance (5.1e-7).
     assert!(
         a.worst_dj <= 5e-7,
         "cost: {:e} at plan {}",
@@ -211,24 +226,27 @@ fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
         a.worst_dj_at
     );
     // What the first input does reach (issue 18 asks 1e-6: the ignored
-    // test below): 5.6e-3 since a warm start not converged in 12 iterations
-    // restarts cold (the restarted solve ends on another iterate within
-    // the tolerance).
+    // test below, and the module documentation for why no solver can).
     assert!(
-        a.worst_du <= 6e-3,
+        a.worst_du <= 3e-3,
         "first input: {:e} at plan {}",
         a.worst_du,
         a.worst_du_at
     );
+    // The reference itself is no closer than 1e-5 to its own tighter
+    // solution: a referee of 1e-6 does not exist in double precision here.
+    assert!(a.reference_du > 1e-5, "{:e}", a.reference_du);
     // README's figures, pinned from bbr and clarabel on these plans (no
-    // other reference): 5.6e-3 in the first input, and clarabel at its
-    // default tolerance 1e-8 is itself 6.3e-4 off its own at 1e-10.
-    assert_eq!(format!("{:.1e}", a.worst_du), "5.6e-3");
+    // other reference): 2.6e-3 in the first input; clarabel at its default
+    // tolerance 1e-8 is itself 6.3e-4 off its own at 1e-10, and that 1.3e-4
+    // off its own at 1e-12.
+    assert_eq!(format!("{:.1e}", a.worst_du), "2.6e-3");
     assert_eq!(format!("{:.1e}", a.clarabel_du), "6.3e-4");
+    assert_eq!(format!("{:.1e}", a.reference_du), "1.3e-4");
 }
 
 #[test]
-#[ignore = "fails: the worst first input is 5.6e-3 off clarabel's, issue 18 asks 1e-6"]
+#[ignore = "fails: the worst first input is 2.6e-3 off clarabel's, issue 18 asks 1e-6 (see the module documentation)"]
 fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_to_1e6_in_the_first_input() {
     let a = agreement();
     assert!(

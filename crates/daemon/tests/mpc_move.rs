@@ -149,16 +149,17 @@ fn the_mpc_arrives_sooner_within_the_limits() {
 }
 
 /// Under the thesis's noise (complementary filter) the estimate moves the
-/// problem between plans, and a plan warm-started from the last one shifted
-/// can need 60 iterations where a cold start needs 20: the in-tick planner
-/// (50 iterations at most, 13 a tick) then gave up 20 of the move's 500
-/// plans and arrived at 4.77 s. A warm start that has not converged in 12
-/// iterations is now restarted cold (`WARM_PATIENCE`): at most one plan is
-/// given up, and the move arrives in 3.92 s (`bbr sim --scenario move
-/// --controller mpc --noise thesis`; clarabel's plans on the planner
-/// thread, `[mpc] solver = "clarabel"`, `planner = "thread"`: 4.34 s).
+/// problem between plans. The in-tick planner (50 iterations at most, 13 a
+/// tick) once gave up 20 of the move's 500 plans and arrived at 4.77 s:
+/// warm starts pushed their cones' pairs to a fixed complementarity of 1e-4,
+/// which blocked the steps where the multipliers are large, and took up to
+/// 60 iterations. With the complementarity relative to the plan's cost
+/// (`riccati_ipm`'s `WARM_GAP_SHARE`) no plan is given up and the move
+/// arrives in 3.755 s (README: 3.75 s; `bbr sim --scenario move --controller mpc --noise
+/// thesis`; clarabel's plans on the planner thread, `[mpc] solver =
+/// "clarabel"`, `planner = "thread"`: 4.34 s).
 #[test]
-fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
+fn under_the_thesis_noise_the_in_tick_planner_gives_up_no_plan() {
     let config = Config::load_or_embedded(None).unwrap();
     let mpc = run_move_with(
         &config,
@@ -182,18 +183,15 @@ fn under_the_thesis_noise_the_in_tick_planner_gives_up_at_most_one_plan() {
         mpc.peak_tilt_deg
     );
     assert!(!mpc.summary.fell);
-    // One of the 500 is still given up with this seed (20 before).
-    assert!(
-        counters.capped_solves <= 1,
-        "{} capped",
-        counters.capped_solves
-    );
+    // None of the 500 is given up (20 with a fixed warm complementarity).
+    assert_eq!(counters.capped_solves, 0);
     assert_eq!(counters.solve_failures, 0);
     assert_eq!(counters.fallback_ticks, 0);
     assert!(arrival_s < 4.2, "arrival {arrival_s} s");
     // README, "The MPC" (pinned from bbr, seed 1: no independent reference
-    // for a noisy run): arrives in 3.91 s, the true tilt reaches 9.69°.
-    assert_eq!(format!("{arrival_s:.2}"), "3.92");
+    // for a noisy run): arrives in 3.755 s (on a 5 ms tick; README rounds
+    // it to 3.75 s), the true tilt reaches 9.74°.
+    assert_eq!(format!("{arrival_s:.3}"), "3.755");
     assert_eq!(format!("{:.2}", mpc.peak_tilt_deg), "9.74");
 }
 
@@ -248,9 +246,10 @@ fn under_the_thesis_noise_clarabel_and_the_siso_cascade_arrive() {
 }
 
 /// README, "The MPC": with a 2 s horizon (`horizon_steps = 100`) the move
-/// arrives at 3.91 s without noise, with bbr's solver and with clarabel
-/// alike: later than the 1 s horizon's 3.84 s (issue 18's "no later with a
-/// 2 s horizon" is not met). Pinned from bbr.
+/// arrives at 3.915 s without noise with bbr's solver (in the tick) and at
+/// 3.910 s with clarabel's (on the thread): later than the 1 s horizon's
+/// 3.84 s (issue 18's "no later with a 2 s horizon" is not met). Pinned
+/// from bbr (arrivals fall on the 5 ms ticks).
 #[test]
 fn a_two_second_horizon_arrives_at_3_91_s_with_either_solver() {
     let mut arrivals = Vec::new();
@@ -271,7 +270,7 @@ fn a_two_second_horizon_arrives_at_3_91_s_with_either_solver() {
         let r = run_move(&config, ControllerKind::Mpc);
         let t = r.summary.position_settling_time_s.unwrap();
         println!("{solver:?}, 2 s horizon: arrival {t:.3} s");
-        arrivals.push(format!("{t:.2}"));
+        arrivals.push(format!("{t:.3}"));
     }
-    assert_eq!(arrivals, ["3.91", "3.91"]);
+    assert_eq!(arrivals, ["3.915", "3.910"]);
 }

@@ -7,9 +7,16 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+/// ‖x‖ of v = (t, x): √(x₁² + x₂²), without `hypot`'s care for overflow
+/// (a tenth of a solve's time; the iterates are far from 1e154).
+pub(crate) fn radius(v: &Vector3<f64>) -> f64 {
+    (v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
 /// `t² − ‖x‖²` (positive inside the cone).
 pub(crate) fn det(v: &Vector3<f64>) -> f64 {
-    (v[0] - v[1].hypot(v[2])) * (v[0] + v[1].hypot(v[2]))
+    let r = radius(v);
+    (v[0] - r) * (v[0] + r)
 }
 
 /// The Jordan product u ∘ v = (uᵀv, u₀ v₁ + v₀ u₁).
@@ -97,10 +104,23 @@ impl NtScaling {
     }
 }
 
+/// The least of `alpha` and [`max_step`]: `alpha` itself, without solving
+/// for the boundary, when x + α d is inside the cone by more than rounding.
+pub(crate) fn max_step_within(x: &Vector3<f64>, d: &Vector3<f64>, alpha: f64) -> f64 {
+    if alpha.is_finite() {
+        let y = x + alpha * d;
+        let r2 = y[1] * y[1] + y[2] * y[2];
+        if y[0] > 0.0 && y[0] * y[0] > r2 * (1.0 + 1e-12) {
+            return alpha;
+        }
+    }
+    max_step(x, d).min(alpha)
+}
+
 /// The largest α ≥ 0 with x + α d in the cone (x inside it), or
 /// `f64::INFINITY` if every α is.
 pub(crate) fn max_step(x: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
-    let dn = d[1].hypot(d[2]);
+    let dn = radius(d);
     if d[0] >= dn {
         return f64::INFINITY;
     }
@@ -162,15 +182,20 @@ mod tests {
         assert!((jordan(&v, &x) - d).amax() < 1e-12);
     }
 
-    #[test]
-    fn the_step_stops_on_the_boundary() {
-        let x = Vector3::new(1.0, 0.2, 0.1);
-        for d in [
+    /// Directions from (1, 0.2, 0.1) that leave the cone.
+    fn leaving() -> [Vector3<f64>; 4] {
+        [
             Vector3::new(0.0, 1.0, 0.0),
             Vector3::new(-1.0, 0.0, 0.3),
             Vector3::new(-2.0, 0.1, 0.1),
             Vector3::new(0.5, 3.0, -1.0),
-        ] {
+        ]
+    }
+
+    #[test]
+    fn the_step_stops_on_the_boundary() {
+        let x = Vector3::new(1.0, 0.2, 0.1);
+        for d in leaving() {
             let a = max_step(&x, &d);
             assert!(a.is_finite() && a > 0.0, "{d}: {a}");
             let y = x + a * d;
@@ -178,5 +203,18 @@ mod tests {
             assert!(det(&(x + 0.999 * a * d)) > 0.0);
         }
         assert!(max_step(&x, &Vector3::new(1.0, 0.5, 0.0)).is_infinite());
+    }
+
+    #[test]
+    fn the_step_within_a_bound_is_the_step_or_the_bound() {
+        let x = Vector3::new(1.0, 0.2, 0.1);
+        // And one that stays inside.
+        for d in leaving().into_iter().chain([Vector3::new(1.0, 0.5, 0.0)]) {
+            let full = max_step(&x, &d);
+            for bound in [f64::INFINITY, 10.0, 1.0, 0.5, 0.1, 1e-3] {
+                let a = max_step_within(&x, &d, bound);
+                assert_eq!(a, full.min(bound), "{d}, bound {bound}");
+            }
+        }
     }
 }

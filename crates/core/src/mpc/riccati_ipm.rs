@@ -35,9 +35,15 @@
 //! A solve may start from the previous solution shifted by the steps that
 //! have passed (primal and dual; the tail extended with u = 0, which keeps
 //! the terminal set), its cone pairs pushed back into the cones' interior
-//! to a complementarity [`WARM_MU`]. Without one (the first plan, or after
-//! a failure) it starts from the CVXOPT initial point (the Newton system
-//! with W = I, shifted into the cones).
+//! to a complementarity of [`WARM_GAP_SHARE`] of the last plan's cost per
+//! pair. Relative to the cost, not fixed: with the bounds broken (a start
+//! outside them) the cost is ~1e9 and the cones' multipliers sit at the
+//! slacks' penalty, ~1e8, so a fixed complementarity of 1e-4 left their
+//! slacks at 1e-12 and the steps blocked at the boundary (on the 1000 plans
+//! of `tests/mpc_agreement.rs`, 245 warm starts did not converge in 12
+//! iterations; now none in 30, the most 28). Without one (the first plan,
+//! or after a failure) it starts from the CVXOPT initial point (the Newton
+//! system with W = I, shifted into the cones).
 //!
 //! # Termination, and what is not right yet
 //!
@@ -53,14 +59,15 @@
 //! grows without bound as s → 0 (above all on ε ≥ 0, whose λ sits at the
 //! 10⁸ penalty), so rounding in Δz reaches Δλ scaled by it, and the dual
 //! residual, after falling to ~1e-13, climbs back once the gap is below
-//! ~1e-7 of the cost; one step of iterative refinement on the unreduced
-//! system does not recover it. With the factors the solve stops before
-//! that; when the steps stall or fail first, the best iterate of the solve
-//! is taken if it is within [`REDUCED_TOLERANCE_FACTOR`] of them. On the
-//! 1000 plans of `tests/mpc_agreement.rs` the costs agree with clarabel's
-//! (at 1e-10) to 4e-7, as well as clarabel's own at 1e-8, but the worst
-//! first input is 2.3e-3 off (clarabel's at 1e-8: 6e-4); the optimum is
-//! flat along the inputs where the torque bound is active.
+//! ~1e-7 of the cost. With the factors the solve stops before that. A step
+//! of iterative refinement on the unreduced system did not recover it, and
+//! on the 1000 plans it made the worst cost 7e-6 off clarabel's where
+//! without it is 2e-7, at a tenth of the time: there is none. The worst
+//! first input is 2.6e-3 off clarabel's at 1e-10, but that is not the
+//! solver's error alone: the optimum is flat along the first input (its
+//! weight r = 1 against a cost of 1e3 to 1e9), so a gap of δ leaves it
+//! uncertain by √(2δ/r), and clarabel's own first input moves by 1.3e-4
+//! between its tolerances 1e-10 and 1e-12 (see `tests/mpc_agreement.rs`).
 //! Solving the unreduced (quasi-definite) system per stage instead would
 //! avoid forming W⁻².
 
@@ -76,10 +83,12 @@ type Mat28 = SMatrix<f64, NU, NX>;
 type Mat24 = SMatrix<f64, NU, 4>;
 type Vec6 = SVector<f64, 6>;
 
-/// The complementarity a warm start's cone pairs are pushed back to.
-pub(crate) const WARM_MU: f64 = 1e-4;
-/// The iterations a warm start is given before the solve starts again cold.
-const WARM_PATIENCE: u32 = 12;
+/// The complementarity a warm start's cone pairs are pushed back to, as a
+/// share of the last plan's cost spread over the pairs' degree (10 a stage).
+const WARM_GAP_SHARE: f64 = 0.3;
+/// The iterations a warm start is given before the solve starts again cold
+/// (on the 1000 plans every warm start converges within 28).
+const WARM_PATIENCE: u32 = 30;
 /// The dual residual's tolerance relative to the primal's (see the module
 /// documentation: the reduced system's multipliers stall).
 const DUAL_TOLERANCE_FACTOR: f64 = 1e4;
@@ -90,15 +99,10 @@ const GAP_TOLERANCE_FACTOR: f64 = 1e2;
 /// rest: its ε ≥ 0's), between a bound met (all on ε ≥ 0) and broken (all
 /// on the cone).
 const COLD_SHARE: f64 = 0.5;
-/// The iterate is taken within this factor of the tolerance when the next
-/// step fails on rounding.
-const REDUCED_TOLERANCE_FACTOR: f64 = 1.0;
 /// The slacks' Hessian that holds them still (the cold start's first step).
 const FROZEN: f64 = 1e300;
 /// A cone's point is kept this far inside, relative to its size.
 const CONE_MARGIN: f64 = 1e-13;
-/// Whether the corrector step is refined once.
-const REFINE: bool = true;
 /// The fraction of the step to the cones' boundary taken.
 const STEP_FRACTION: f64 = 0.99;
 /// The cones' state-vector indices, tilt then speed.
@@ -139,21 +143,6 @@ struct Iterate {
 }
 
 impl Iterate {
-    /// `self` = `other` (same horizon), without allocating.
-    fn copy_from(&mut self, other: &Iterate) {
-        self.x.copy_from_slice(&other.x);
-        self.u.copy_from_slice(&other.u);
-        self.e.copy_from_slice(&other.e);
-        self.y.copy_from_slice(&other.y);
-        self.yt = other.yt;
-        self.s_tq.copy_from_slice(&other.s_tq);
-        self.l_tq.copy_from_slice(&other.l_tq);
-        self.s_e.copy_from_slice(&other.s_e);
-        self.l_e.copy_from_slice(&other.l_e);
-        self.s_soc.copy_from_slice(&other.s_soc);
-        self.l_soc.copy_from_slice(&other.l_soc);
-    }
-
     fn new(n: usize) -> Self {
         Self {
             x: vec![StateVec::zeros(); n],
@@ -278,10 +267,10 @@ struct Sweep {
 /// The cones' NT scalings of the current iterate.
 #[derive(Debug, Clone)]
 struct Scalings {
-    /// Wheel torques: W = diag(√(s/λ)).
-    w_tq: Vec<Vec6>,
-    /// ε ≥ 0: W = diag(√(s/λ)).
-    w_e: Vec<Vector2<f64>>,
+    /// Wheel torques: W⁻² = diag(λ/s) (W itself is never needed).
+    winv2_tq: Vec<Vec6>,
+    /// ε ≥ 0: W⁻² = diag(λ/s).
+    winv2_e: Vec<Vector2<f64>>,
     /// The cones.
     w_soc: Vec<[NtScaling; 2]>,
     /// Their W⁻².
@@ -354,7 +343,6 @@ impl SparseA {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Progress {
     iterations: u32,
-    best_merit: f64,
     /// Whether the iterate still descends from a warm start.
     warm: bool,
 }
@@ -375,11 +363,11 @@ pub(crate) struct RiccatiIpm {
     q_x: Vec<StateVec>,
     cost_constant: f64,
     it: Iterate,
-    /// The best iterate of the solve (the least of the residuals relative
-    /// to their tolerances), and that measure.
-    best: Iterate,
     /// Whether `it` holds a solution to warm start from.
     has_solution: bool,
+    /// The cost of the last iterate (the warm start's complementarity is
+    /// relative to it).
+    last_cost: f64,
     /// The solve under way, if any: its iterations so far and the best
     /// iterate's merit (see [`Self::resume`]).
     progress: Option<Progress>,
@@ -392,31 +380,27 @@ pub(crate) struct RiccatiIpm {
     fac: Factor,
     sweep: Sweep,
     dir: Direction,
-    /// The complementarity's right-hand side c = v \ d_s per cone.
-    comp: Blocks,
-    /// Iterative refinement: the unreduced system's residual, its cones'
-    /// right-hand side and the correction.
-    res2: Blocks,
-    t2: Blocks,
-    dir2: Direction,
 }
 
 /// The step keeps a cone's point inside in exact arithmetic; near the
 /// boundary rounding can land it on or past it, where it has no scaling.
 /// It is moved back by [`CONE_MARGIN`] of its size along e.
 fn keep_inside(v: &mut Vector3<f64>) {
-    let r = v[1].hypot(v[2]);
+    let r = cones::radius(v);
     let min = r + CONE_MARGIN * v[0].abs().max(r);
     if v[0] < min {
         v[0] = min.max(f64::MIN_POSITIVE);
     }
 }
 
-fn nonneg_step<const D: usize>(x: &SVector<f64, D>, d: &SVector<f64, D>) -> f64 {
-    let mut a = f64::INFINITY;
+/// The least of `alpha` and the largest step along `d` that keeps `x`
+/// nonnegative. An entry is divided only if it would stop the step short of
+/// `alpha` (the divisions were most of a step's search).
+fn nonneg_step<const D: usize>(x: &SVector<f64, D>, d: &SVector<f64, D>, alpha: f64) -> f64 {
+    let mut a = alpha;
     for i in 0..D {
-        if d[i] < 0.0 {
-            a = a.min(-x[i] / d[i]);
+        if d[i] < 0.0 && x[i] + a * d[i] < 0.0 {
+            a = -x[i] / d[i];
         }
     }
     a
@@ -440,16 +424,16 @@ impl RiccatiIpm {
             x0: StateVec::zeros(),
             q_x: vec![StateVec::zeros(); n],
             cost_constant: 0.0,
-            best: it.clone(),
             it,
             has_solution: false,
+            last_cost: 0.0,
             progress: None,
             freeze_slacks: false,
             res: Blocks::new(n),
             t: Blocks::new(n),
             sc: Scalings {
-                w_tq: vec![Vec6::zeros(); n],
-                w_e: vec![Vector2::zeros(); n],
+                winv2_tq: vec![Vec6::zeros(); n],
+                winv2_e: vec![Vector2::zeros(); n],
                 w_soc: vec![[NtScaling::default(); 2]; n],
                 winv2_soc: vec![[Matrix3::zeros(); 2]; n],
                 corr_tq: vec![Vec6::zeros(); n],
@@ -477,10 +461,6 @@ impl RiccatiIpm {
                 kff: vec![InputVec::zeros(); n],
             },
             dir: Direction::new(n),
-            comp: Blocks::new(n),
-            res2: Blocks::new(n),
-            t2: Blocks::new(n),
-            dir2: Direction::new(n),
             qp,
         }
     }
@@ -543,7 +523,6 @@ impl RiccatiIpm {
         };
         self.progress = Some(Progress {
             iterations: 0,
-            best_merit: f64::INFINITY,
             warm,
         });
         Ok(())
@@ -573,7 +552,6 @@ impl RiccatiIpm {
         let degree = (10 * n) as f64;
         let Progress {
             mut iterations,
-            mut best_merit,
             mut warm,
         } = progress;
         let mut taken = 0u32;
@@ -582,6 +560,7 @@ impl RiccatiIpm {
             if !(pres.is_finite() && dres.is_finite() && gap.is_finite()) {
                 break Some((IpmStatus::Failed("non-finite iterate"), iterations));
             }
+            self.last_cost = cost;
             let tol = self.tolerance;
             let merit = (pres / tol)
                 .max(dres / (DUAL_TOLERANCE_FACTOR * tol))
@@ -589,45 +568,24 @@ impl RiccatiIpm {
             if merit <= 1.0 {
                 break Some((IpmStatus::Solved, iterations));
             }
-            if merit < best_merit {
-                best_merit = merit;
-                self.best.copy_from(&self.it);
-            }
-            // Near the solution the steps can stall or fail on rounding
-            // (the multipliers of nearly active constraints): the best
-            // iterate is then taken if it is within the reduced tolerance.
-            let fail = |s: &mut Self, status: IpmStatus, iterations: u32| {
-                if best_merit <= REDUCED_TOLERANCE_FACTOR {
-                    s.it.copy_from(&s.best);
-                    (IpmStatus::Solved, iterations)
-                } else {
-                    (status, iterations)
-                }
-            };
             if iterations >= self.max_iterations {
-                break Some(fail(self, IpmStatus::Capped, iterations));
+                break Some((IpmStatus::Capped, iterations));
             }
             if taken >= budget {
                 // The budget is spent: the next call goes on from here (it
                 // computes this iterate's residuals again, to the same
                 // bits, so a solve spread over calls equals one made at
                 // once).
-                self.progress = Some(Progress {
-                    iterations,
-                    best_merit,
-                    warm,
-                });
+                self.progress = Some(Progress { iterations, warm });
                 break None;
             }
             taken += 1;
             if warm && iterations == WARM_PATIENCE {
                 // A warm start that has not converged by now is a poor one
                 // (the estimate moved the problem far from the last plan):
-                // the cold start converges in at most ~20 iterations where
-                // such a warm start can take 60 (the move under the
-                // thesis's noise). The iterations count on, within the cap.
+                // the solve starts again cold, and its iterations count on,
+                // within the cap.
                 warm = false;
-                best_merit = f64::INFINITY;
                 if let Err(e) = self.cold_start() {
                     break Some((IpmStatus::Failed(e), iterations));
                 }
@@ -635,24 +593,24 @@ impl RiccatiIpm {
             }
             let mu = gap / degree;
             if let Err(e) = self.scale() {
-                break Some(fail(self, IpmStatus::Failed(e), iterations));
+                break Some((IpmStatus::Failed(e), iterations));
             }
             if let Err(e) = self.factor() {
-                break Some(fail(self, IpmStatus::Failed(e), iterations));
+                break Some((IpmStatus::Failed(e), iterations));
             }
             iterations += 1;
             // Predictor (affine scaling): d_s = −v∘v.
             self.rhs_affine();
-            self.newton(false);
+            self.newton();
             let alpha_aff = self.max_step().min(1.0);
             let sigma = self.sigma(alpha_aff, mu);
             // Corrector: d_s = −v∘v − (W⁻¹Δs_a)∘(WΔλ_a) + σμe.
             self.corrector_terms();
             self.rhs_combined(sigma * mu);
-            self.newton(REFINE);
+            self.newton();
             let alpha = (STEP_FRACTION * self.max_step()).min(1.0);
             if alpha.is_nan() || alpha <= 1e-12 {
-                break Some(fail(self, IpmStatus::Failed("no step"), iterations));
+                break Some((IpmStatus::Failed("no step"), iterations));
             }
             self.step(alpha);
         }
@@ -760,8 +718,8 @@ impl RiccatiIpm {
         let it = &self.it;
         let sc = &mut self.sc;
         for j in 0..self.qp.n {
-            sc.w_tq[j] = it.s_tq[j].zip_map(&it.l_tq[j], |s, l| (s / l).sqrt());
-            sc.w_e[j] = it.s_e[j].zip_map(&it.l_e[j], |s, l| (s / l).sqrt());
+            sc.winv2_tq[j] = it.l_tq[j].component_div(&it.s_tq[j]);
+            sc.winv2_e[j] = it.l_e[j].component_div(&it.s_e[j]);
             for c in 0..2 {
                 let w = NtScaling::new(&it.s_soc[j][c], &it.l_soc[j][c])
                     .ok_or("a cone's iterate left the cone")?;
@@ -776,8 +734,8 @@ impl RiccatiIpm {
     fn scale_identity(&mut self) {
         let sc = &mut self.sc;
         for j in 0..self.qp.n {
-            sc.w_tq[j] = Vec6::repeat(1.0);
-            sc.w_e[j] = Vector2::repeat(1.0);
+            sc.winv2_tq[j] = Vec6::repeat(1.0);
+            sc.winv2_e[j] = Vector2::repeat(1.0);
             for c in 0..2 {
                 sc.w_soc[j][c] = NtScaling::default();
                 sc.winv2_soc[j][c] = Matrix3::identity();
@@ -789,7 +747,7 @@ impl RiccatiIpm {
     fn factor(&mut self) -> Result<(), &'static str> {
         let qp = &self.qp;
         let n = qp.n;
-        let (a, b) = (&qp.a_d, &qp.b_d);
+        let b = &qp.b_d;
         let bt = b.transpose();
         let f = &mut self.fac;
         let sc = &self.sc;
@@ -802,11 +760,11 @@ impl RiccatiIpm {
             };
             for (c, pair) in PAIRS.iter().enumerate() {
                 let m = &sc.winv2_soc[j][c];
-                let we = sc.w_e[j][c];
+
                 let hee = if self.freeze_slacks {
                     FROZEN
                 } else {
-                    qp.slack_quadratic[c] + m[(0, 0)] + 1.0 / (we * we)
+                    qp.slack_quadratic[c] + m[(0, 0)] + sc.winv2_e[j][c]
                 };
                 let hxe = Vector2::new(m[(1, 0)], m[(2, 0)]);
                 f.h_ee[j][c] = hee;
@@ -818,7 +776,7 @@ impl RiccatiIpm {
                 }
             }
             f.h_x[j] = h;
-            let d = sc.w_tq[j].map(|w| 1.0 / (w * w));
+            let d = &sc.winv2_tq[j];
             let mut hu = Matrix2::from_diagonal_element(qp.r);
             for r in 0..6 {
                 let g = self.g_u.row(r);
@@ -844,12 +802,13 @@ impl RiccatiIpm {
             f.k[j] = k;
             f.k_nu[j] = -(quu_inv * bt_pi);
             if j > 0 {
-                // Aᵀ P (A + B K), the closed loop formed first (the
-                // expanded Aᵀ P A + (Bᵀ P A)ᵀ K cancels large terms).
-                let acl = a + b * k;
-                let pn = f.h_x[j - 1] + sa.tr_mul(&(p * acl));
+                // Aᵀ P (A + B K) = Aᵀ (P A + (P B) K), A's zeros skipped
+                // (the half of A that mixes the planes), and (A + B K)ᵀ Π
+                // = Aᵀ Π + Kᵀ (Bᵀ Π).
+                let p_acl = sa.left(&p) + pb * k;
+                let pn = f.h_x[j - 1] + sa.tr_mul(&p_acl);
                 f.p[j - 1] = 0.5 * (pn + pn.transpose());
-                f.pi[j - 1] = acl.transpose() * f.pi[j];
+                f.pi[j - 1] = sa.tr_mul(&f.pi[j]) + k.transpose() * bt_pi;
             }
         }
         // Forward: the terminal state's sensitivity to ν.
@@ -866,16 +825,12 @@ impl RiccatiIpm {
 
     /// t for the predictor: W⁻² r_s − λ.
     fn rhs_affine(&mut self) {
-        let (it, r, sc, t, cm) = (&self.it, &self.res, &self.sc, &mut self.t, &mut self.comp);
+        let (it, r, sc, t) = (&self.it, &self.res, &self.sc, &mut self.t);
         for j in 0..self.qp.n {
-            t.tq[j] = r.tq[j].zip_zip_map(&sc.w_tq[j], &it.l_tq[j], |r, w, l| r / (w * w) - l);
-            t.se[j] = r.se[j].zip_zip_map(&sc.w_e[j], &it.l_e[j], |r, w, l| r / (w * w) - l);
-            // c = v \ (−v∘v) = −v.
-            cm.tq[j] = it.s_tq[j].zip_map(&it.l_tq[j], |s, l| -(s * l).sqrt());
-            cm.se[j] = it.s_e[j].zip_map(&it.l_e[j], |s, l| -(s * l).sqrt());
+            t.tq[j] = r.tq[j].component_mul(&sc.winv2_tq[j]) - it.l_tq[j];
+            t.se[j] = r.se[j].component_mul(&sc.winv2_e[j]) - it.l_e[j];
             for c in 0..2 {
                 t.soc[j][c] = sc.winv2_soc[j][c] * r.soc[j][c] - it.l_soc[j][c];
-                cm.soc[j][c] = -sc.w_soc[j][c].apply(&it.l_soc[j][c]);
             }
         }
     }
@@ -897,19 +852,15 @@ impl RiccatiIpm {
 
     /// t for the corrector: W⁻² r_s − λ + W⁻¹ (v \ (σμe − corr)).
     fn rhs_combined(&mut self, sigma_mu: f64) {
-        let (it, r, sc, t, cm) = (&self.it, &self.res, &self.sc, &mut self.t, &mut self.comp);
+        let (it, r, sc, t) = (&self.it, &self.res, &self.sc, &mut self.t);
         for j in 0..self.qp.n {
             for i in 0..6 {
-                let (w, l, s) = (sc.w_tq[j][i], it.l_tq[j][i], it.s_tq[j][i]);
-                t.tq[j][i] = r.tq[j][i] / (w * w) - l + (sigma_mu - sc.corr_tq[j][i]) / s;
-                let v = (s * l).sqrt();
-                cm.tq[j][i] = -v + (sigma_mu - sc.corr_tq[j][i]) / v;
+                let (d, l, s) = (sc.winv2_tq[j][i], it.l_tq[j][i], it.s_tq[j][i]);
+                t.tq[j][i] = r.tq[j][i] * d - l + (sigma_mu - sc.corr_tq[j][i]) / s;
             }
             for i in 0..2 {
-                let (w, l, s) = (sc.w_e[j][i], it.l_e[j][i], it.s_e[j][i]);
-                t.se[j][i] = r.se[j][i] / (w * w) - l + (sigma_mu - sc.corr_e[j][i]) / s;
-                let v = (s * l).sqrt();
-                cm.se[j][i] = -v + (sigma_mu - sc.corr_e[j][i]) / v;
+                let (d, l, s) = (sc.winv2_e[j][i], it.l_e[j][i], it.s_e[j][i]);
+                t.se[j][i] = r.se[j][i] * d - l + (sigma_mu - sc.corr_e[j][i]) / s;
             }
             for c in 0..2 {
                 let w = &sc.w_soc[j][c];
@@ -918,15 +869,13 @@ impl RiccatiIpm {
                 let vd = cones::jordan_solve(&v, &d);
                 t.soc[j][c] =
                     sc.winv2_soc[j][c] * r.soc[j][c] - it.l_soc[j][c] + w.apply_inverse(&vd);
-                cm.soc[j][c] = -v + vd;
             }
         }
     }
 
     /// The Newton direction for the right-hand side in `res` (dual and
-    /// primal residuals) and `t` (the cones'), into `dir`; with `refine`,
-    /// one step of iterative refinement on the unreduced system.
-    fn newton(&mut self, refine: bool) {
+    /// primal residuals) and `t` (the cones'), into `dir`.
+    fn newton(&mut self) {
         solve_kkt(
             &self.qp,
             &self.g_u,
@@ -937,102 +886,6 @@ impl RiccatiIpm {
             &self.t,
             &mut self.dir,
         );
-        if refine {
-            self.refine();
-        }
-    }
-
-    /// The unreduced Newton system's residual at `dir` (its dual, primal
-    /// and cone rows, and the scaled complementarity W⁻¹Δs + WΔλ = c) into
-    /// `res2`, solved for a correction into `dir2`, added to `dir`. The
-    /// residual is computed without the reduction's W⁻², so the correction
-    /// recovers what rounding amplified by W⁻² lost (the multipliers of
-    /// nearly active constraints).
-    fn refine(&mut self) {
-        let qp = &self.qp;
-        let n = qp.n;
-        let (a, b) = (&qp.a_d, &qp.b_d);
-        let at = a.transpose();
-        let bt = b.transpose();
-        let (r, d, sc, cm) = (&self.res, &self.dir, &self.sc, &self.comp);
-        let (r2, t2) = (&mut self.res2, &mut self.t2);
-        for j in 0..n {
-            let dxp = if j == 0 {
-                StateVec::zeros()
-            } else {
-                d.x[j - 1]
-            };
-            let hx = if j + 1 < n {
-                StateVec::from_fn(|i, _| qp.q_diag[i] * d.x[j][i])
-            } else {
-                qp.p_terminal * d.x[j]
-            };
-            let mut gx = r.x[j] + hx + d.y[j];
-            if j + 1 < n {
-                gx -= at * d.y[j + 1];
-            } else {
-                for (o, &i) in TERMINAL.iter().enumerate() {
-                    gx[i] += d.yt[o];
-                }
-            }
-            for (c, pair) in PAIRS.iter().enumerate() {
-                gx[pair[0]] -= d.l_soc[j][c][1];
-                gx[pair[1]] -= d.l_soc[j][c][2];
-                r2.e[j][c] =
-                    r.e[j][c] + qp.slack_quadratic[c] * d.e[j][c] - d.l_soc[j][c][0] - d.l_e[j][c];
-                let gdz = -Vector3::new(d.e[j][c], d.x[j][pair[0]], d.x[j][pair[1]]);
-                let rs = gdz + d.s_soc[j][c] + r.soc[j][c];
-                let w = &sc.w_soc[j][c];
-                let rc = w.apply_inverse(&d.s_soc[j][c]) + w.apply(&d.l_soc[j][c]) - cm.soc[j][c];
-                r2.soc[j][c] = rs;
-                t2.soc[j][c] = sc.winv2_soc[j][c] * rs - w.apply_inverse(&rc);
-            }
-            r2.x[j] = gx;
-            r2.u[j] = r.u[j] + qp.r * d.u[j] - bt * d.y[j] + self.g_u.transpose() * d.l_tq[j];
-            r2.dyn_[j] = d.x[j] - a * dxp - b * d.u[j] + r.dyn_[j];
-            let rs = self.g_u * d.u[j] + d.s_tq[j] + r.tq[j];
-            r2.tq[j] = rs;
-            for i in 0..6 {
-                let w = sc.w_tq[j][i];
-                let rc = d.s_tq[j][i] / w + w * d.l_tq[j][i] - cm.tq[j][i];
-                t2.tq[j][i] = rs[i] / (w * w) - rc / w;
-            }
-            let rs = -d.e[j] + d.s_e[j] + r.se[j];
-            r2.se[j] = rs;
-            for i in 0..2 {
-                let w = sc.w_e[j][i];
-                let rc = d.s_e[j][i] / w + w * d.l_e[j][i] - cm.se[j][i];
-                t2.se[j][i] = rs[i] / (w * w) - rc / w;
-            }
-        }
-        let xn = &d.x[n - 1];
-        r2.term = Vector4::from_fn(|o, _| xn[TERMINAL[o]]) + r.term;
-        solve_kkt(
-            qp,
-            &self.g_u,
-            &self.fac,
-            sc,
-            &mut self.sweep,
-            &self.res2,
-            &self.t2,
-            &mut self.dir2,
-        );
-        let (d, c) = (&mut self.dir, &self.dir2);
-        for j in 0..n {
-            d.x[j] += c.x[j];
-            d.u[j] += c.u[j];
-            d.e[j] += c.e[j];
-            d.y[j] += c.y[j];
-            d.s_tq[j] += c.s_tq[j];
-            d.l_tq[j] += c.l_tq[j];
-            d.s_e[j] += c.s_e[j];
-            d.l_e[j] += c.l_e[j];
-            for k in 0..2 {
-                d.s_soc[j][k] += c.s_soc[j][k];
-                d.l_soc[j][k] += c.l_soc[j][k];
-            }
-        }
-        d.yt += c.yt;
     }
 }
 
@@ -1113,10 +966,10 @@ fn solve_kkt(
             }
             let gdz = g_u * d.u[j];
             d.s_tq[j] = -r.tq[j] - gdz;
-            d.l_tq[j] = gdz.zip_map(&sc.w_tq[j], |g, w| g / (w * w)) + t.tq[j];
+            d.l_tq[j] = gdz.component_mul(&sc.winv2_tq[j]) + t.tq[j];
             let gdz = -d.e[j];
             d.s_e[j] = -r.se[j] - gdz;
-            d.l_e[j] = gdz.zip_map(&sc.w_e[j], |g, w| g / (w * w)) + t.se[j];
+            d.l_e[j] = gdz.component_mul(&sc.winv2_e[j]) + t.se[j];
         }
     }
 }
@@ -1127,15 +980,13 @@ impl RiccatiIpm {
         let (it, d) = (&self.it, &self.dir);
         let mut a = f64::INFINITY;
         for j in 0..self.qp.n {
-            a = a
-                .min(nonneg_step(&it.s_tq[j], &d.s_tq[j]))
-                .min(nonneg_step(&it.l_tq[j], &d.l_tq[j]))
-                .min(nonneg_step(&it.s_e[j], &d.s_e[j]))
-                .min(nonneg_step(&it.l_e[j], &d.l_e[j]));
+            a = nonneg_step(&it.s_tq[j], &d.s_tq[j], a);
+            a = nonneg_step(&it.l_tq[j], &d.l_tq[j], a);
+            a = nonneg_step(&it.s_e[j], &d.s_e[j], a);
+            a = nonneg_step(&it.l_e[j], &d.l_e[j], a);
             for c in 0..2 {
-                a = a
-                    .min(cones::max_step(&it.s_soc[j][c], &d.s_soc[j][c]))
-                    .min(cones::max_step(&it.l_soc[j][c], &d.l_soc[j][c]));
+                a = cones::max_step_within(&it.s_soc[j][c], &d.s_soc[j][c], a);
+                a = cones::max_step_within(&it.l_soc[j][c], &d.l_soc[j][c], a);
             }
         }
         a
@@ -1217,12 +1068,12 @@ impl RiccatiIpm {
             self.t.se[j] = self.res.se[j];
             self.t.soc[j] = self.res.soc[j];
         }
-        self.newton(false);
+        self.newton();
         let lin = self.qp.slack_linear;
         let (it, d) = (&mut self.it, &self.dir);
         let shift_nonneg = |v: f64| if v >= 1.0 { v } else { 1.0 };
         let shift_soc = |v: Vector3<f64>| {
-            let m = v[0] - v[1].hypot(v[2]);
+            let m = v[0] - cones::radius(&v);
             if m >= 1.0 {
                 v
             } else {
@@ -1269,21 +1120,28 @@ impl RiccatiIpm {
                     it.s_soc[j] = it.s_soc[src];
                     it.l_soc[j] = it.l_soc[src];
                 } else {
-                    // Rolling on in the terminal set with u = 0.
+                    // Rolling on in the terminal set with u = 0: the
+                    // torques' slacks are the whole bound, the cones'
+                    // slacks those of the rolled-on state (pushed inside
+                    // below), the multipliers the last stage's.
                     it.x[j] = a * it.x[j - 1];
                     it.u[j] = InputVec::zeros();
                     it.e[j] = it.e[j - 1];
                     it.y[j] = it.y[j - 1];
-                    it.s_tq[j] = it.s_tq[j - 1];
+                    it.s_tq[j] = Vec6::repeat(self.qp.torque_limit_nm);
                     it.l_tq[j] = it.l_tq[j - 1];
                     it.s_e[j] = it.s_e[j - 1];
                     it.l_e[j] = it.l_e[j - 1];
-                    it.s_soc[j] = it.s_soc[j - 1];
+                    let lims = [self.qp.tilt_limit_rad, self.qp.speed_bound_m_s(j + 1)];
+                    for (c, pair) in PAIRS.iter().enumerate() {
+                        it.s_soc[j][c] =
+                            Vector3::new(lims[c] + it.e[j][c], it.x[j][pair[0]], it.x[j][pair[1]]);
+                    }
                     it.l_soc[j] = it.l_soc[j - 1];
                 }
             }
         }
-        let mu = WARM_MU;
+        let mu = WARM_GAP_SHARE * (1.0 + self.last_cost.abs()) / (10 * n) as f64;
         let root = mu.sqrt();
         // New margins (a, b) with a b ≥ μ: the smaller raised to μ / the
         // larger, or both to √μ if even the larger is below it.
@@ -1303,8 +1161,8 @@ impl RiccatiIpm {
         };
         // The same on the cones' smallest eigenvalues t − ‖x‖.
         let push_soc = |s: &mut Vector3<f64>, l: &mut Vector3<f64>| {
-            let ms = s[0] - s[1].hypot(s[2]);
-            let ml = l[0] - l[1].hypot(l[2]);
+            let ms = s[0] - cones::radius(s);
+            let ml = l[0] - cones::radius(l);
             let (ms_new, ml_new) = balance(ms.max(0.0), ml.max(0.0));
             s[0] += ms_new - ms;
             l[0] += ml_new - ml;
