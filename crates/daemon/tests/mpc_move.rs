@@ -26,6 +26,11 @@ struct Run {
     peak_demand_nm: f64,
     /// The largest true tilt \[deg\].
     peak_tilt_deg: f64,
+    /// The MPC's own stage cost along the run (the true state against the
+    /// move's reference, the scenario's, not the plan the loop tracks; the
+    /// virtual torques), summed over the ticks times the tick: what every
+    /// plan minimizes over its horizon, here over the run.
+    closed_loop_cost: f64,
 }
 
 fn run_move(config: &Config, controller: ControllerKind) -> Run {
@@ -78,7 +83,29 @@ fn run_move_with(
     let mut peak_demand_nm = 0.0f64;
     let mut peak_tilt = 0.0f64;
     let mut next_print = 0.0;
+    let c = &config.mpc;
+    let inv2 = |e: f64| 1.0 / (e * e);
+    // (state index, weight): x, y, ψx, ψy, ẋ, ẏ, ψ̇x, ψ̇y.
+    let weights = [
+        (0, inv2(c.max_position_error_m)),
+        (1, inv2(c.max_position_error_m)),
+        (2, inv2(c.max_tilt_error_deg.to_radians())),
+        (3, inv2(c.max_tilt_error_deg.to_radians())),
+        (5, inv2(c.max_velocity_error_m_s)),
+        (6, inv2(c.max_velocity_error_m_s)),
+        (7, inv2(c.max_tilt_rate_error_deg_s.to_radians())),
+        (8, inv2(c.max_tilt_rate_error_deg_s.to_radians())),
+    ];
+    let r_torque = inv2(c.max_torque_nm);
+    let mut closed_loop_cost = 0.0;
     let summary = run(&setup, &scenario, |r| {
+        let reference = scenario.reference(r.t_ns as f64 * 1e-9).state;
+        let stage: f64 = weights
+            .iter()
+            .map(|&(i, w)| w * (r.truth[i] - reference[i]).powi(2))
+            .sum::<f64>()
+            + r_torque * (r.tau_virtual_nm[0].powi(2) + r.tau_virtual_nm[1].powi(2));
+        closed_loop_cost += 0.5 * stage / 200.0;
         let demand = m * Vector3::from(r.tau_virtual_nm);
         peak_demand_nm = peak_demand_nm.max(demand.amax());
         peak_tilt = peak_tilt.max(r.tilt_rad);
@@ -102,6 +129,7 @@ fn run_move_with(
         summary,
         peak_demand_nm,
         peak_tilt_deg: peak_tilt.to_degrees(),
+        closed_loop_cost,
     }
 }
 
@@ -248,11 +276,13 @@ fn under_the_thesis_noise_clarabel_and_the_siso_cascade_arrive() {
 /// README, "The MPC": with a 2 s horizon (`horizon_steps = 100`) the move
 /// arrives at 3.915 s without noise with bbr's solver (in the tick) and at
 /// 3.910 s with clarabel's (on the thread): later than the 1 s horizon's
-/// 3.84 s (issue 18's "no later with a 2 s horizon" is not met). Pinned
-/// from bbr (arrivals fall on the 5 ms ticks).
+/// 3.84 s (issue 18's "no later with a 2 s horizon" is not met), with a
+/// lower cost over the run. Pinned from bbr (arrivals fall on the 5 ms
+/// ticks).
 #[test]
 fn a_two_second_horizon_arrives_at_3_91_s_with_either_solver() {
     let mut arrivals = Vec::new();
+    let mut costs = Vec::new();
     for (solver, planner) in [
         (
             bbr_core::mpc::MpcSolverKind::Riccati,
@@ -269,8 +299,30 @@ fn a_two_second_horizon_arrives_at_3_91_s_with_either_solver() {
         config.mpc.planner = planner;
         let r = run_move(&config, ControllerKind::Mpc);
         let t = r.summary.position_settling_time_s.unwrap();
-        println!("{solver:?}, 2 s horizon: arrival {t:.3} s");
+        println!(
+            "{solver:?}, 2 s horizon: arrival {t:.3} s, closed-loop cost {:.2}",
+            r.closed_loop_cost
+        );
         arrivals.push(format!("{t:.3}"));
+        costs.push(r.closed_loop_cost);
     }
     assert_eq!(arrivals, ["3.915", "3.910"]);
+    // By the cost every plan minimizes, summed over the run, the 2 s
+    // horizon does 9% better than the 1 s one: it is the better controller
+    // of that cost and arrives later, so the arrival time is not what the
+    // longer horizon improves. README's figures (pinned from bbr; no other
+    // reference): 1 s 3.21, 2 s 2.92 (clarabel's plans 2.93).
+    let one_second = run_move(
+        &Config::load_or_embedded(None).unwrap(),
+        ControllerKind::Mpc,
+    );
+    println!(
+        "1 s horizon: arrival {:.3} s, closed-loop cost {:.2}",
+        one_second.summary.position_settling_time_s.unwrap(),
+        one_second.closed_loop_cost
+    );
+    assert!(costs[0] < one_second.closed_loop_cost);
+    assert_eq!(format!("{:.2}", one_second.closed_loop_cost), "3.21");
+    assert_eq!(format!("{:.2}", costs[0]), "2.92");
+    assert_eq!(format!("{:.2}", costs[1]), "2.93");
 }
