@@ -9,13 +9,14 @@
 //!
 //! The costs agree to 1e-5 (measured: 1.9e-7 at worst, clarabel at 1e-8
 //! 5.1e-7). The first inputs do not agree to the 1e-6 issue 18 asks, and
-//! no solver in double precision can be held to it here: the optimum is
-//! flat along the first input. Its weight is r = 1 (1/(1 N m)²) against a
+//! no interior-point method that stops on its gap, clarabel included, can
+//! be held to it here: the optimum is flat along the first input. Its weight is r = 1 (1/(1 N m)²) against a
 //! cost of 1e3 (the move) to 1e9 (a start outside the bounds, the slacks'
 //! penalty), and a solution whose cost is δ above the optimum's can have
 //! its inputs √(2δ/r) away (the cost is r-strongly convex in them). A first
 //! input within 1e-6 needs δ ≤ 5e-13, a relative gap of 2.5e-16 at a cost
-//! of 2e3: beneath double precision's 2.2e-16. clarabel shows it on
+//! of 2e3: beneath double precision's 2.2e-16 (only a solve on the active
+//! set, past the gap, could pin the input closer). clarabel shows it on
 //! itself: its first input moves by 6.3e-4 between its tolerances 1e-8 and
 //! 1e-10 and by 1.3e-4 between 1e-10 and 1e-12 (√100 = 10× less per
 //! 100× the tolerance, at best; measured 5×). The Riccati solver's first
@@ -226,7 +227,8 @@ fn the_riccati_solver_agrees_with_clarabel_on_1000_plans_in_the_cost() {
         a.worst_dj_at
     );
     // What the first input does reach (issue 18 asks 1e-6: the ignored
-    // test below, and the module documentation for why no solver can).
+    // test below, and the module documentation for why no interior-point
+    // referee can).
     assert!(
         a.worst_du <= 3e-3,
         "first input: {:e} at plan {}",
