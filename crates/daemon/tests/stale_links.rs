@@ -77,9 +77,19 @@ impl Board {
 }
 
 /// Plays both boards at 200 Hz with heartbeats every 50 ms, until `stop`;
-/// the stalled board's data end at [`STALL_S`].
-fn play(mut imu: Board, mut motors: Board, stall: Stall, stop: Arc<AtomicBool>) {
+/// the stalled board's data end at [`STALL_S`]. Returns when the stalled
+/// board sent its last data, in seconds since `start`: on a loaded machine
+/// this thread runs late, and its last sample can leave well before
+/// [`STALL_S`] (the timeout runs from it).
+fn play(
+    mut imu: Board,
+    mut motors: Board,
+    stall: Stall,
+    stop: Arc<AtomicBool>,
+    start: Instant,
+) -> f64 {
     let t0 = Instant::now();
+    let mut last_data_s = 0.0;
     let tilt = 2f32.to_radians();
     let mut k = 0u32;
     while !stop.load(Ordering::Relaxed) {
@@ -99,6 +109,9 @@ fn play(mut imu: Board, mut motors: Board, stall: Stall, stop: Arc<AtomicBool>) 
                 averaged: 4,
             };
             imu.send(t_us, Payload::ImuSample(sample));
+            if stall == Stall::Imu {
+                last_data_s = start.elapsed().as_secs_f64();
+            }
         }
         if !(stalled && stall == Stall::Motors) {
             let fb = MotorFeedback {
@@ -108,6 +121,9 @@ fn play(mut imu: Board, mut motors: Board, stall: Stall, stop: Arc<AtomicBool>) 
                 faults: 0,
             };
             motors.send(t_us, Payload::MotorFeedback(fb));
+            if stall == Stall::Motors {
+                last_data_s = start.elapsed().as_secs_f64();
+            }
         }
         if k.is_multiple_of(10) {
             let hb = Payload::Heartbeat(Heartbeat {
@@ -119,11 +135,13 @@ fn play(mut imu: Board, mut motors: Board, stall: Stall, stop: Arc<AtomicBool>) 
         }
         k += 1;
     }
+    last_data_s
 }
 
 /// The loop (balancing from the start) over the serial links for 1.8 s,
-/// one record per 5 ms tick, and the time of each tick \[s\].
-fn run(stall: Stall) -> Vec<(f64, LoopRecord)> {
+/// one record per 5 ms tick, and the time of each tick \[s\]; and when the
+/// stalled board sent its last data \[s\].
+fn run(stall: Stall) -> (Vec<(f64, LoopRecord)>, f64) {
     let loaded = Loaded::embedded().unwrap();
     let profile = SensorProfile::thesis();
     let mut sup = build_supervisor(&loaded, &LoopChoices::default(), &profile, None).unwrap();
@@ -142,8 +160,8 @@ fn run(stall: Stall) -> Vec<(f64, LoopRecord)> {
     let motors = MotorLink::start_board(&motor_cfg).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
-    let boards = std::thread::spawn(move || play(imu_board, motor_board, stall, flag));
     let start = Instant::now();
+    let boards = std::thread::spawn(move || play(imu_board, motor_board, stall, flag, start));
     // No torque constant: the fake board measures no current, so the
     // current check stays out of this test.
     let mut link = SerialLink::new(imu, motors, start, Some(4096.0));
@@ -164,12 +182,12 @@ fn run(stall: Stall) -> Vec<(f64, LoopRecord)> {
         out.push((start.elapsed().as_secs_f64(), rec));
     }
     stop.store(true, Ordering::Relaxed);
-    boards.join().unwrap();
-    out
+    let last_data_s = boards.join().unwrap();
+    (out, last_data_s)
 }
 
 fn check(stall: Stall, sensor: &'static str) {
-    let recs = run(stall);
+    let (recs, last_data_s) = run(stall);
     let first_fault = recs
         .iter()
         .position(|(_, r)| r.mode == Mode::Fault)
@@ -185,11 +203,16 @@ fn check(stall: Stall, sensor: &'static str) {
         rec.link.silent_sensor, None,
         "heartbeats kept the link alive"
     );
-    // Not before the stall and its timeout, and soon after.
+    // Not before the last data and the timeout, and soon after (the last
+    // data left at most a tick before the stall on an idle machine).
     let timeout_s = TIMEOUT_MS as f64 * 1e-3;
     assert!(
-        *at_s > STALL_S + timeout_s - 0.01 && *at_s < STALL_S + timeout_s + 0.12,
-        "faulted at {at_s:.3} s"
+        last_data_s <= STALL_S + 0.01,
+        "data until {last_data_s:.3} s"
+    );
+    assert!(
+        *at_s > last_data_s + timeout_s - 0.01 && *at_s < last_data_s + timeout_s + 0.12,
+        "faulted at {at_s:.3} s, the last data sent at {last_data_s:.3} s"
     );
     // Balancing with a torque before, zero from the fault's tick on.
     let before = &recs[..first_fault];
@@ -203,7 +226,7 @@ fn check(stall: Stall, sensor: &'static str) {
         assert_eq!(r.mode, Mode::Fault);
     }
     eprintln!(
-        "{sensor} data stopped at {STALL_S} s: fault stale_data at {at_s:.3} s (timeout {TIMEOUT_MS} ms)"
+        "{sensor} data stopped at {last_data_s:.3} s: fault stale_data at {at_s:.3} s (timeout {TIMEOUT_MS} ms)"
     );
 }
 
