@@ -382,6 +382,18 @@ pub(crate) struct RiccatiIpm {
     dir: Direction,
 }
 
+/// The point h − G z of stage j's cone c (tilt, speed) that its slack
+/// must equal: (bound + ε, the two state entries), x = x_{j+1}.
+fn cone_point(qp: &MpcQp, j: usize, c: usize, x: &StateVec, e: &Vector2<f64>) -> Vector3<f64> {
+    let bound = if c == 0 {
+        qp.tilt_limit_rad
+    } else {
+        qp.speed_bound_m_s(j + 1)
+    };
+    let [a, b] = PAIRS[c];
+    Vector3::new(bound + e[c], x[a], x[b])
+}
+
 /// The step keeps a cone's point inside in exact arithmetic; near the
 /// boundary rounding can land it on or past it, where it has no scaling.
 /// It is moved back by [`CONE_MARGIN`] of its size along e.
@@ -695,9 +707,8 @@ impl RiccatiIpm {
             pres = pres.max(r.tq[j].amax());
             r.se[j] = it.s_e[j] - it.e[j];
             pres = pres.max(r.se[j].amax());
-            let lims = [qp.tilt_limit_rad, qp.speed_bound_m_s(j + 1)];
-            for (c, pair) in PAIRS.iter().enumerate() {
-                let h = Vector3::new(lims[c] + it.e[j][c], it.x[j][pair[0]], it.x[j][pair[1]]);
+            for c in 0..2 {
+                let h = cone_point(qp, j, c, &it.x[j], &it.e[j]);
                 r.soc[j][c] = it.s_soc[j][c] - h;
                 pres = pres.max(r.soc[j][c].amax());
                 gap += it.s_soc[j][c].dot(&it.l_soc[j][c]);
@@ -1132,10 +1143,8 @@ impl RiccatiIpm {
                     it.l_tq[j] = it.l_tq[j - 1];
                     it.s_e[j] = it.s_e[j - 1];
                     it.l_e[j] = it.l_e[j - 1];
-                    let lims = [self.qp.tilt_limit_rad, self.qp.speed_bound_m_s(j + 1)];
-                    for (c, pair) in PAIRS.iter().enumerate() {
-                        it.s_soc[j][c] =
-                            Vector3::new(lims[c] + it.e[j][c], it.x[j][pair[0]], it.x[j][pair[1]]);
+                    for c in 0..2 {
+                        it.s_soc[j][c] = cone_point(&self.qp, j, c, &it.x[j], &it.e[j]);
                     }
                     it.l_soc[j] = it.l_soc[j - 1];
                 }
